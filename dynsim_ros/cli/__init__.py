@@ -1,0 +1,1 @@
+"""Console entry points that need no ROS graph (``simulate``, ``loop``)."""

@@ -1,0 +1,1 @@
+"""Discrete controllers (PID, lead-lag, transfer function), ROS-free."""

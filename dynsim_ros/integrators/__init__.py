@@ -1,0 +1,36 @@
+"""
+Fixed-step, real-time-oriented integrators and a registry by name.
+
+:func:`make_integrator` builds one by name; a wrong name gets an error that
+lists the valid ones.  The names are part of the product's interface.
+"""
+
+from dynsim_ros.integrators.adams_bashforth import AB2, AB3, AB4
+from dynsim_ros.integrators.base import Integrator, IntegratorError
+from dynsim_ros.integrators.runge_kutta import (
+    Euler, Heun, KuttaRK3, Midpoint, RealTimeRK3, RK4)
+from dynsim_ros.integrators.rtam import RTAM2
+from dynsim_ros.integrators.zoh import ZeroOrderHold
+
+INTEGRATORS = {cls.name: cls for cls in (
+    Euler, Midpoint, Heun, RealTimeRK3, KuttaRK3, RK4, AB2, AB3, AB4, RTAM2, ZeroOrderHold)}
+
+__all__ = ['INTEGRATORS', 'Integrator', 'IntegratorError', 'make_integrator']
+
+
+def make_integrator(name):
+    """
+    Return a new integrator called ``name``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name; the message lists the valid names.
+
+    """
+    try:
+        return INTEGRATORS[name]()
+    except KeyError:
+        raise ValueError(
+            f"unknown integrator '{name}'; valid integrators: {', '.join(INTEGRATORS)}"
+        ) from None

@@ -1,0 +1,69 @@
+"""
+The fixed-step integrator interface.
+
+An integrator advances a model's state by one frame of length ``T``.  It
+asks for its inputs through ``u_at(c)``, the input to use at ``t + c T``
+(``c`` in [0, 1]); the input policy decides what that is.  Each method
+declares its order and its stage times; it is real-time compatible when no
+stage needs an input from the end of the frame, the moment its result is due.
+"""
+
+
+class IntegratorError(ValueError):
+    """An integrator cannot be used as asked (e.g. ``zoh`` on a nonlinear model)."""
+
+
+class Integrator:
+    """
+    Base class of every fixed-step integrator.
+
+    Subclasses set ``name``, ``order`` and ``stage_times`` and implement
+    :meth:`step`.  Multistep methods keep history; :meth:`reset` clears it.
+    """
+
+    name = ''
+    #: Global order of accuracy for smooth problems and exact inputs.
+    order = 0
+    #: Times within a frame, as fractions of it, at which inputs are sampled.
+    stage_times = (0.0,)
+    #: Whether the method keeps past derivatives between frames.
+    multistep = False
+
+    def __init__(self):
+        self.reset()
+
+    @property
+    def realtime_compatible(self):
+        """Whether every stage's input is sampled before the frame's result is due."""
+        return all(c < 1.0 for c in self.stage_times)
+
+    def reset(self):
+        """Forget all history (multistep methods restart with their starter)."""
+
+    def check(self, model):
+        """Raise :class:`IntegratorError` when this method cannot integrate ``model``."""
+
+    def step(self, model, t, x, h, u_at):
+        """
+        Advance ``x`` from ``t`` to ``t + h``.
+
+        Parameters
+        ----------
+        model : dynsim_ros.models.base.Model
+            Gives ``f(t, x, u)``.
+        t : float
+            Frame start time [s].
+        x : numpy.ndarray
+            State at ``t``.
+        h : float
+            Frame length [s].
+        u_at : callable
+            ``u_at(c)`` returns the input vector to use at ``t + c h``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The state at ``t + h``.
+
+        """
+        raise NotImplementedError

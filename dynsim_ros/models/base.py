@@ -1,0 +1,122 @@
+"""
+The plant model interface: data plus ``f(t, x, u)`` and ``y = g(t, x, u)``.
+
+A model is built from validated SI parameters.  It names its states, inputs
+and outputs, gives the state derivative ``f`` and the outputs ``g``, its
+initial state, and a ``constrain`` hook that keeps the state physical after
+every step (a tank level never below zero, never above the rim).  Linear
+models also give ``A, B, C, D``; every model can be linearised.
+"""
+
+import numpy as np
+
+from dynsim_ros.params import validate_all
+
+
+class Model:
+    """
+    Base class of every plant model.
+
+    Subclasses set ``name`` and ``parameters`` (a tuple of
+    :class:`dynsim_ros.params.Param`), set ``state_names``, ``input_names``
+    and ``output_names`` in :meth:`configure` (they may depend on the
+    parameters) and implement :meth:`f`, :meth:`g` and :meth:`initial_state`.
+
+    Parameters
+    ----------
+    **values
+        Parameter values by name; missing ones take their defaults.
+
+    Raises
+    ------
+    dynsim_ros.params.ParameterError
+        For an unknown parameter or a value that is not allowed.
+
+    """
+
+    name = ''
+    parameters = ()
+    #: Whether ``f`` and ``g`` are linear in ``x`` and ``u`` (enables ``zoh``).
+    linear = False
+    state_names = ()
+    input_names = ()
+    output_names = ()
+    #: Allowed range of each input sample, by input name; default unbounded.
+    input_ranges = {}
+
+    def __init__(self, **values):
+        self.params = validate_all(self.parameters, values)
+        self.configure()
+
+    def configure(self):
+        """Derive internal quantities from ``self.params``; may raise ParameterError."""
+
+    def f(self, t, x, u):
+        """Return the state derivative ``dx/dt`` at time ``t`` (seconds)."""
+        raise NotImplementedError
+
+    def g(self, t, x, u):
+        """Return the outputs, in ``output_names`` order."""
+        raise NotImplementedError
+
+    def initial_state(self):
+        """Return the initial state as a new float array."""
+        raise NotImplementedError
+
+    def constrain(self, x):
+        """Return ``x`` projected onto the physical state set (default: unchanged)."""
+        return x
+
+    def input_range(self, name):
+        """Return the allowed ``(low, high)`` of one input's samples."""
+        return self.input_ranges.get(name, (-np.inf, np.inf))
+
+    def health(self, x):
+        """
+        Return notes on the model's condition, e.g. ``['tank 1 empty']``.
+
+        Non-finite states are detected by the caller; this reports physical
+        conditions a user should know about.  Default: nothing to report.
+        """
+        return []
+
+    def matrices(self):
+        """
+        Return ``(A, B, C, D)`` of a linear model.
+
+        Raises
+        ------
+        TypeError
+            For a nonlinear model.
+
+        """
+        raise TypeError(f"model '{self.name}' is nonlinear and has no A, B, C, D")
+
+    def linearize(self, x=None, u=None, t=0.0):
+        """
+        Return ``(A, B)``: the Jacobians of ``f`` about ``(x, u)``.
+
+        Linear models return their exact matrices; others use central
+        differences with a step scaled to each variable.  ``x`` defaults to the
+        initial state and ``u`` to zero inputs.
+        """
+        if self.linear:
+            a, b, _, _ = self.matrices()
+            return a, b
+        x = self.initial_state() if x is None else np.asarray(x, float)
+        u = np.zeros(len(self.input_names)) if u is None else np.asarray(u, float)
+        return _jacobian(lambda v: self.f(t, v, u), x), _jacobian(lambda v: self.f(t, x, v), u)
+
+
+def _jacobian(fun, v):
+    """Central-difference Jacobian of ``fun`` at ``v``."""
+    v = np.asarray(v, float)
+    f0 = np.asarray(fun(v), float)
+    jac = np.zeros((f0.size, v.size))
+    for j in range(v.size):
+        h = 1e-6 * max(1.0, abs(v[j]))
+        vp, vm = v.copy(), v.copy()
+        vp[j] += h
+        vm[j] -= h
+        jac[:, j] = (np.asarray(fun(vp), float) - np.asarray(fun(vm), float)) / (2 * h)
+    return jac

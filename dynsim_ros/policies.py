@@ -1,0 +1,197 @@
+"""
+Input policies: what input an integrator stage gets in a stream of samples.
+
+In a node the input is a stream of samples, not a function.  Each frame
+``n`` (start ``t_n``, length ``h``) the caller opens the frame with
+:meth:`InputPolicy.begin_frame`, records the samples the policy asks for
+(at the fractions of the frame given by :meth:`InputPolicy.sample_times`)
+with :meth:`InputPolicy.record`, then the integrator calls
+:meth:`InputPolicy.input_at` for each stage time ``c``.
+
+- ``hold``: the frame-start sample for every stage (a zero-order hold).
+- ``subframe``: the sample taken at ``t_n + c h`` itself; only for
+  real-time-compatible methods, whose stages never need the frame end.
+- ``extrapolate_linear`` / ``extrapolate_quadratic``: a polynomial through
+  the last two / three frame-start samples, evaluated at ``c``.
+- ``delay``: the input one frame late, linearly interpolated between the
+  last two frame-start samples, so every value used is in the past.
+- ``exact`` (offline only): the known input function at ``t_n + c h``.
+"""
+
+import numpy as np
+
+
+class PolicyError(ValueError):
+    """A policy that cannot serve the chosen integrator; the message says why."""
+
+
+class InputPolicy:
+    """Base class: keeps the last three frame-start samples."""
+
+    name = ''
+
+    def __init__(self):
+        self.reset()
+
+    def reset(self):
+        """Forget every sample."""
+        self._history = []
+        self._t = 0.0
+        self._h = 0.0
+
+    def check(self, integrator):
+        """Raise :class:`PolicyError` when this policy cannot serve ``integrator``."""
+
+    def sample_times(self, integrator):
+        """Return the fractions of the frame at which samples must be recorded."""
+        return (0.0,)
+
+    def begin_frame(self, t, h):
+        """Open the frame starting at ``t`` [s] of length ``h`` [s]."""
+        self._t, self._h = t, h
+        self._frame = {}
+
+    def record(self, c, u):
+        """Record the input sample taken at ``t_n + c h``."""
+        u = np.array(u, dtype=float)
+        self._frame[c] = u
+        if c == 0.0:
+            self._history = [u] + self._history[:2]
+
+    def input_at(self, c):
+        """Return the input for the stage at ``t_n + c h``."""
+        raise NotImplementedError
+
+
+class Hold(InputPolicy):
+    """Zero-order hold of the frame-start sample."""
+
+    name = 'hold'
+
+    def input_at(self, c):
+        """Return the frame-start sample."""
+        return self._history[0]
+
+
+class Subframe(InputPolicy):
+    """Each stage uses the sample taken at its own stage time."""
+
+    name = 'subframe'
+
+    def check(self, integrator):
+        """Refuse a method with a stage at the frame end (real-time incompatible)."""
+        if not integrator.realtime_compatible:
+            raise PolicyError(
+                f"input policy 'subframe' needs a real-time-compatible integrator, but "
+                f"'{integrator.name}' has a stage at the end of the frame "
+                f"(stage times {', '.join(f'{c:g}' for c in integrator.stage_times)}), "
+                f"whose input sample does not exist yet when the result is due; use "
+                f"'hold', 'extrapolate_linear', 'extrapolate_quadratic' or 'delay' with it, "
+                f"or a compatible method (euler, rk2_midpoint, rk3_rt, ab2-ab4, rtam2, zoh)")
+
+    def sample_times(self, integrator):
+        """Return the integrator's stage times."""
+        return tuple(sorted(set(integrator.stage_times) | {0.0}))
+
+    def input_at(self, c):
+        """Return the sample taken at this stage time."""
+        return self._frame[c]
+
+
+class ExtrapolateLinear(InputPolicy):
+    """Straight line through the last two frame-start samples."""
+
+    name = 'extrapolate_linear'
+
+    def input_at(self, c):
+        """Return the linear extrapolation to ``t_n + c h``."""
+        u = self._history
+        if len(u) < 2:
+            return u[0]
+        return u[0] + c * (u[0] - u[1])
+
+
+class ExtrapolateQuadratic(InputPolicy):
+    """Parabola through the last three frame-start samples."""
+
+    name = 'extrapolate_quadratic'
+
+    def input_at(self, c):
+        """Return the quadratic extrapolation to ``t_n + c h``."""
+        u = self._history
+        if len(u) < 3:
+            return u[0] if len(u) < 2 else u[0] + c * (u[0] - u[1])
+        d1 = u[0] - u[1]
+        d2 = u[0] - 2.0 * u[1] + u[2]
+        return u[0] + c * d1 + 0.5 * c * (c + 1.0) * d2
+
+
+class Delay(InputPolicy):
+    """The input one frame late, interpolated between the last two samples."""
+
+    name = 'delay'
+
+    def input_at(self, c):
+        """Return the input at ``t_n + c h - h``."""
+        u = self._history
+        if len(u) < 2:
+            return u[0]
+        return u[1] + c * (u[0] - u[1])
+
+
+class Exact(InputPolicy):
+    """
+    Offline only: the known input function sampled at each stage time.
+
+    Parameters
+    ----------
+    function : callable
+        ``function(t)`` returns the input vector at time ``t``.
+
+    """
+
+    name = 'exact'
+
+    def __init__(self, function):
+        self._function = function
+        super().__init__()
+
+    def sample_times(self, integrator):
+        """Return no times: nothing needs recording."""
+        return ()
+
+    def input_at(self, c):
+        """Return the input function at ``t_n + c h``."""
+        return np.asarray(self._function(self._t + c * self._h), dtype=float)
+
+
+#: Policies a node can use (all but ``exact``), by name.
+STREAM_POLICIES = {cls.name: cls for cls in (
+    Hold, Subframe, ExtrapolateLinear, ExtrapolateQuadratic, Delay)}
+POLICY_NAMES = tuple(STREAM_POLICIES) + ('exact',)
+
+
+def make_policy(name, function=None):
+    """
+    Return a new input policy called ``name``.
+
+    ``exact`` needs ``function``, the input as a function of time.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name (the message lists the valid ones), or ``exact``
+        without a function.
+
+    """
+    if name == 'exact':
+        if function is None:
+            raise ValueError("input policy 'exact' needs the input as a known function "
+                             "of time (offline only); a node uses one of "
+                             + ', '.join(STREAM_POLICIES))
+        return Exact(function)
+    try:
+        return STREAM_POLICIES[name]()
+    except KeyError:
+        raise ValueError(f"unknown input policy '{name}'; valid policies: "
+                         f"{', '.join(POLICY_NAMES)}") from None

@@ -1,0 +1,1 @@
+"""Sensor models (lag, noise, bias, quantization, limits, delay, dropout), ROS-free."""

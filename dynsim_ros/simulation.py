@@ -1,0 +1,98 @@
+"""
+A fixed-step simulation: one model, one integrator, one input policy.
+
+The same object serves the offline ``simulate`` command and the plant node,
+so both produce the same numbers frame for frame.  Simulated time is
+``t0 + n h``, computed from the frame count, never accumulated.
+"""
+
+import numpy as np
+
+
+class Simulation:
+    """
+    Step a model frame by frame.
+
+    Parameters
+    ----------
+    model : dynsim_ros.models.base.Model
+        The plant.
+    integrator : dynsim_ros.integrators.base.Integrator
+        The method; checked against the model.
+    policy : dynsim_ros.policies.InputPolicy
+        How stage inputs are made from samples; checked against the method.
+    step_size : float
+        Frame length ``h`` [s].
+    t0 : float
+        Simulated time of frame 0 [s].
+
+    """
+
+    def __init__(self, model, integrator, policy, step_size, t0=0.0):
+        integrator.check(model)
+        policy.check(integrator)
+        self.model = model
+        self.integrator = integrator
+        self.policy = policy
+        self.step_size = float(step_size)
+        self.t0 = float(t0)
+        self.reset()
+
+    @property
+    def t(self):
+        """Return the simulated time of the current frame [s]."""
+        return self.t0 + self.n * self.step_size
+
+    def reset(self, t0=None):
+        """Return to the initial state; clear integrator and input history."""
+        if t0 is not None:
+            self.t0 = float(t0)
+        self.n = 0
+        self.x = self.model.constrain(np.asarray(self.model.initial_state(), dtype=float))
+        self.integrator.reset()
+        self.policy.reset()
+
+    def sample_times(self):
+        """Return the fractions of the next frame at which inputs are sampled."""
+        return self.policy.sample_times(self.integrator)
+
+    def advance(self, sample):
+        """
+        Run one frame.
+
+        Parameters
+        ----------
+        sample : callable
+            ``sample(c)`` returns the input sample taken at ``t + c h`` for
+            each ``c`` in :meth:`sample_times` (a node passes the latest
+            values received; offline, the input function).
+
+        """
+        h = self.step_size
+        t = self.t
+        self.policy.begin_frame(t, h)
+        for c in self.sample_times():
+            self.policy.record(c, sample(c))
+        x = self.integrator.step(self.model, t, self.x, h, self.policy.input_at)
+        self.x = self.model.constrain(np.asarray(x, dtype=float))
+        self.n += 1
+
+    def outputs(self, u):
+        """Return the model outputs at the current frame for input ``u``."""
+        return np.asarray(self.model.g(self.t, self.x, np.asarray(u, dtype=float)), float)
+
+    def derivative(self, u):
+        """Return ``f(t, x, u)`` at the current frame."""
+        return np.asarray(self.model.f(self.t, self.x, np.asarray(u, dtype=float)), float)
+
+    def replace_model(self, model):
+        """Use ``model`` from the next frame on, keeping the state and the time."""
+        self.integrator.check(model)
+        self.model = model
+        self.integrator.reset()
+
+    def replace_integrator(self, integrator):
+        """Use ``integrator`` from the next frame on, keeping the state and the time."""
+        integrator.check(self.model)
+        self.policy.check(integrator)
+        self.integrator = integrator
