@@ -82,12 +82,12 @@ class Subframe(InputPolicy):
         """Refuse a method with a stage at the frame end (real-time incompatible)."""
         if not integrator.realtime_compatible:
             raise PolicyError(
-                f"input policy 'subframe' needs a real-time-compatible integrator, but "
+                "input policy 'subframe' needs a real-time-compatible integrator, but "
                 f"'{integrator.name}' has a stage at the end of the frame "
                 f"(stage times {', '.join(f'{c:g}' for c in integrator.stage_times)}), "
-                f"whose input sample does not exist yet when the result is due; use "
+                'whose input sample does not exist yet when the result is due; use '
                 f"'hold', 'extrapolate_linear', 'extrapolate_quadratic' or 'delay' with it, "
-                f"or a compatible method (euler, rk2_midpoint, rk3_rt, ab2-ab4, rtam2, zoh)")
+                'or a compatible method (euler, rk2_midpoint, rk3_rt, ab2-ab4, rtam2, zoh)')
 
     def sample_times(self, integrator):
         """Return the integrator's stage times."""
@@ -187,7 +187,7 @@ def make_policy(name, function=None):
     if name == 'exact':
         if function is None:
             raise ValueError("input policy 'exact' needs the input as a known function "
-                             "of time (offline only); a node uses one of "
+                             'of time (offline only); a node uses one of '
                              + ', '.join(STREAM_POLICIES))
         return Exact(function)
     try:

@@ -52,6 +52,6 @@ cd "$here"
 echo "[setup] colcon build"
 colcon --log-base "$here/log" build --base-paths "$here" --build-base "$here/build" \
   --install-base "$here/install" --symlink-install \
-  --event-handlers console_cohesion- summary- status- terminal_title- \
+  --event-handlers console_direct- \
   > "$here/log/colcon_build.out" 2>&1 || { cat "$here/log/colcon_build.out"; exit 1; }
 echo "[setup] ready: source scripts/env.sh"

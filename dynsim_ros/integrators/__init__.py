@@ -7,9 +7,9 @@ lists the valid ones.  The names are part of the product's interface.
 
 from dynsim_ros.integrators.adams_bashforth import AB2, AB3, AB4
 from dynsim_ros.integrators.base import Integrator, IntegratorError
+from dynsim_ros.integrators.rtam import RTAM2
 from dynsim_ros.integrators.runge_kutta import (
     Euler, Heun, KuttaRK3, Midpoint, RealTimeRK3, RK4)
-from dynsim_ros.integrators.rtam import RTAM2
 from dynsim_ros.integrators.zoh import ZeroOrderHold
 
 INTEGRATORS = {cls.name: cls for cls in (

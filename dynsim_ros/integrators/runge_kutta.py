@@ -5,9 +5,8 @@ The coefficients are data: ``A`` (strictly lower triangular), weights ``B``
 and nodes ``C``; one generic :class:`RungeKutta` step serves them all.
 """
 
-import numpy as np
-
 from dynsim_ros.integrators.base import Integrator
+import numpy as np
 
 
 class RungeKutta(Integrator):

@@ -8,9 +8,8 @@ every step (a tank level never below zero, never above the rim).  Linear
 models also give ``A, B, C, D``; every model can be linearised.
 """
 
-import numpy as np
-
 from dynsim_ros.params import validate_all
+import numpy as np
 
 
 class Model:

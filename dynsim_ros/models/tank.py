@@ -9,10 +9,9 @@ as the ``spill`` output.
 
 import math
 
-import numpy as np
-
 from dynsim_ros.models.base import Model
 from dynsim_ros.params import Param, ParameterError
+import numpy as np
 
 
 class Tank(Model):

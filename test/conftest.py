@@ -1,0 +1,27 @@
+"""Shared test fixtures: an isolated ROS domain and the installed executables."""
+
+import os
+import pathlib
+import random
+
+import pytest
+
+# Every test process (and the nodes it starts) talks in a domain of its own.
+os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+REPO = pathlib.Path(__file__).resolve().parent.parent
+INSTALL = REPO / 'install' / 'dynsim_ros'
+
+
+def installed(name):
+    """Return the path of an installed console script, failing loudly if absent."""
+    path = INSTALL / 'lib' / 'dynsim_ros' / name
+    if not path.exists():
+        pytest.fail(f'{path} is missing: run scripts/setup.sh (colcon build) first')
+    return str(path)
+
+
+def share(*parts):
+    """Return a path under the installed share/dynsim_ros directory."""
+    return str(INSTALL.joinpath('share', 'dynsim_ros', *parts))

@@ -1,0 +1,16 @@
+"""Run ament_pep257 on the package docstrings."""
+
+import pathlib
+
+from ament_pep257.main import main
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.linter
+@pytest.mark.pep257
+def test_pep257():
+    """Every module, class and function docstring passes ament_pep257."""
+    rc = main(argv=[str(ROOT / 'dynsim_ros'), str(ROOT / 'test'), str(ROOT / 'launch')])
+    assert rc == 0, 'Found code style errors / warnings'
