@@ -1,0 +1,195 @@
+"""
+What every dynsim_ros node shares: parameters from specs, and ``main()``.
+
+:class:`ParameterBinding` declares a node's ROS parameters from the core's
+:class:`dynsim_ros.params.Param` specifications (description, allowed range,
+read-only flag), validates every change with the same rule the core uses,
+and rejects a bad change with a reason while the old value stays in force.
+:func:`run_node` is the console-script ``main()``: a user's mistake at start
+(a bad parameter, an unknown name) is one ``error:`` line and exit status 2;
+Ctrl-C and SIGTERM end the node cleanly with status 0.
+"""
+
+import math
+import os
+import sys
+
+from dynsim_ros.params import ParameterError
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterType, SetParametersResult
+import rclpy
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+_ROS_TYPES = {
+    'float': ParameterType.PARAMETER_DOUBLE, 'int': ParameterType.PARAMETER_INTEGER,
+    'bool': ParameterType.PARAMETER_BOOL, 'str': ParameterType.PARAMETER_STRING,
+    'float_list': ParameterType.PARAMETER_DOUBLE_ARRAY,
+    'str_list': ParameterType.PARAMETER_STRING_ARRAY,
+}
+
+
+class StartupError(Exception):
+    """A node cannot start because of its configuration; the message says why."""
+
+
+def descriptor(spec):
+    """
+    Return the ROS parameter descriptor for one :class:`Param`.
+
+    Numbers are dynamically typed so that ``area: 1`` in a YAML file is the
+    number 1.0 and not a type error; the validation callback enforces the
+    kind.  The allowed values are in ``additional_constraints`` and, for
+    numbers, in the descriptor's range.
+    """
+    desc = ParameterDescriptor(
+        name=spec.name, type=_ROS_TYPES[spec.kind], description=spec.describe(),
+        additional_constraints=spec.allowed(), read_only=spec.read_only, dynamic_typing=True)
+    if spec.kind == 'float' and spec.minimum is not None and spec.maximum is not None:
+        desc.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.minimum), to_value=float(spec.maximum), step=0.0)]
+    if spec.kind == 'int' and spec.minimum is not None and spec.maximum is not None:
+        desc.integer_range = [IntegerRange(
+            from_value=int(spec.minimum), to_value=int(spec.maximum), step=1)]
+    return desc
+
+
+def _to_ros(value):
+    """Return a validated value in a form rclpy accepts (lists, not tuples)."""
+    return list(value) if isinstance(value, tuple) else value
+
+
+class ParameterBinding:
+    """
+    Bind :class:`Param` specs to a node's ROS parameters.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node that owns the parameters.
+    specs : sequence of Param
+        The parameters to declare.
+    check : callable, optional
+        ``check(values)`` is called with every parameter's value after a
+        change would apply; it raises ``ValueError`` (for example a
+        :class:`ParameterError`) to reject the change as a whole.
+    on_change : callable, optional
+        ``on_change(changed)`` is called with the dict of changed values
+        once a run-time change has been accepted.
+
+    Raises
+    ------
+    StartupError
+        When a value given at start is not allowed.
+
+    """
+
+    def __init__(self, node, specs, check=None, on_change=None):
+        self._node = node
+        self._specs = {s.name: s for s in specs}
+        self._check = check
+        self._on_change = on_change
+        self._declaring = True
+        self._rejection = None
+        self.values = {}
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._applied)
+        for spec in specs:
+            try:
+                param = node.declare_parameter(spec.name, _to_ros(spec.default), descriptor(spec))
+            except InvalidParameterValueException:
+                raise StartupError(self._rejection) from None
+            self.values[spec.name] = self._coerce(spec, param.value)
+        self._declaring = False
+        if check is not None:
+            try:
+                check(dict(self.values))
+            except ValueError as err:
+                raise StartupError(str(err)) from None
+
+    def __getitem__(self, name):
+        """Return the current value of one parameter."""
+        return self.values[name]
+
+    @staticmethod
+    def _coerce(spec, value):
+        """Validate a raw ROS value against ``spec`` (raises ParameterError)."""
+        if value is None and spec.kind.endswith('list'):
+            value = ()
+        return spec.validate(value)
+
+    def _validate(self, params):
+        """On-set callback: accept the change only if every value is allowed."""
+        changed = {}
+        try:
+            for param in params:
+                spec = self._specs.get(param.name)
+                if spec is None:
+                    continue
+                if spec.read_only and not self._declaring:
+                    raise ParameterError(spec.name, param.value, 'read-only at run time')
+                changed[param.name] = self._coerce(spec, param.value)
+            if not self._declaring and self._check is not None and changed:
+                self._check({**self.values, **changed})
+        except ValueError as err:
+            self._rejection = str(err)
+            return SetParametersResult(successful=False, reason=str(err))
+        return SetParametersResult(successful=True)
+
+    def _applied(self, params):
+        """Post-set callback: store accepted values and notify the owner."""
+        changed = {p.name: self._coerce(self._specs[p.name], p.value)
+                   for p in params if p.name in self._specs}
+        if not changed:
+            return
+        self.values.update(changed)
+        if not self._declaring and self._on_change is not None:
+            self._on_change(changed)
+
+
+def finite(value):
+    """Return whether a message value is a finite number."""
+    return isinstance(value, (int, float)) and math.isfinite(value)
+
+
+def run_node(factory, args=None):
+    """
+    Run one node until Ctrl-C, SIGTERM or shutdown; the body of ``main()``.
+
+    Parameters
+    ----------
+    factory : callable
+        Builds the node (after ``rclpy.init``); raises :class:`StartupError`,
+        ``ValueError`` or a ParameterError for a configuration the user must fix.
+    args : list of str, optional
+        Command-line arguments (default ``sys.argv``).
+
+    Returns
+    -------
+    int
+        0 after a clean stop, 2 when the configuration was refused.
+
+    """
+    prog = os.path.basename(sys.argv[0]) or 'dynsim_ros'
+    rclpy.init(args=args)
+    node = None
+    status = 0
+    try:
+        node = factory()
+    except (StartupError, ValueError) as err:
+        print(f'{prog}: error: {err}', file=sys.stderr)
+        status = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    try:
+        if node is not None:
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
