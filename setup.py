@@ -13,6 +13,7 @@ console_scripts = [
     'sensor = dynsim_ros.nodes.sensor_node:main',
     'controller = dynsim_ros.nodes.controller_node:main',
     'loop = dynsim_ros.cli.loop:main',
+    'signal = dynsim_ros.nodes.signal_node:main',
 ] + [
     f'{plant}_plant = dynsim_ros.nodes.plant_node:main_{plant}' for plant in PLANTS
 ]
