@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Set up (venv, ROS 2 Jazzy, colcon build) if needed, then run the closed-loop
+# scenarios in real time over ROS topics and print what was measured.
+# Arguments go to `loop` (default: all scenarios), e.g. `scripts/demo.sh aircraft_pitch`.
+set -euo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+bash "$here/scripts/setup.sh"
+set +u
+# shellcheck source=/dev/null
+source "$here/scripts/env.sh"
+set -u
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 100) + 1 ))}"
+cd "$here"
+if [ $# -eq 0 ]; then set -- all; fi
+exec "$here/install/dynsim_ros/lib/dynsim_ros/loop" "$@"
