@@ -1,1 +1,56 @@
-"""Discrete controllers (PID, lead-lag, transfer function), ROS-free."""
+"""
+Discrete controllers (PID, lead-lag, transfer function), ROS-free.
+
+``CONTROLLER_TYPES`` maps each type name to its class;
+:func:`make_controller` builds one from parameter values and lists the valid
+types when given a wrong one; :func:`controller_parameters` gives a type's
+parameter specs (the common ones first), for the node to declare.
+"""
+
+from dynsim_ros.control.base import COMMON_PARAMETERS, Controller
+from dynsim_ros.control.lead_lag import LeadLag
+from dynsim_ros.control.pid import PID
+from dynsim_ros.control.transfer_function import TransferFunction
+
+CONTROLLER_TYPES = {cls.name: cls for cls in (PID, LeadLag, TransferFunction)}
+
+__all__ = ['COMMON_PARAMETERS', 'CONTROLLER_TYPES', 'Controller', 'LeadLag', 'PID',
+           'TransferFunction', 'controller_class', 'controller_parameters',
+           'make_controller']
+
+
+def controller_class(type_name):
+    """
+    Return the controller class of a type name.
+
+    Raises
+    ------
+    ValueError
+        For an unknown type; the message lists the valid types.
+
+    """
+    try:
+        return CONTROLLER_TYPES[type_name]
+    except (KeyError, TypeError):
+        raise ValueError(f'unknown controller type {type_name!r}; valid types: '
+                         + ', '.join(CONTROLLER_TYPES)) from None
+
+
+def controller_parameters(type):  # noqa: A002 (the name the node parameter has)
+    """Return every parameter spec of a controller type, the common ones first."""
+    return controller_class(type).parameters
+
+
+def make_controller(type, values=None):  # noqa: A002 (the name the node parameter has)
+    """
+    Build a controller of type ``type`` from parameter values.
+
+    Raises
+    ------
+    ValueError
+        For an unknown type; the message lists the valid types.
+    dynsim_ros.params.ParameterError
+        For a bad parameter.
+
+    """
+    return controller_class(type)(**(values or {}))
