@@ -91,6 +91,28 @@ class Tank(Model):
         d = np.zeros((3, 1))
         return a, b, c, d
 
+    def linearize(self, x=None, u=None, t=0.0):
+        """
+        Return the analytic ``(A, B)`` of the open tank about ``(x, u)``.
+
+        The empty-tank clip and the rim only stop the level, so they are left
+        out (a central difference across them would halve the slope).  The
+        square-root law has an infinite slope at an empty tank; there it is
+        linearised about the level ``(F/c)^2`` the inflow settles at, and is
+        neutral (``A = 0``) with no inflow.  Defaults: the initial level and
+        zero inflow.
+        """
+        p = self.params
+        level = p['initial_level'] if x is None else max(float(np.ravel(x)[0]), 0.0)
+        inflow = 0.0 if u is None else max(float(np.ravel(u)[0]), 0.0)
+        if p['outflow_model'] == 'linear':
+            slope = 1.0 / p['resistance']
+        else:
+            coeff = p['discharge_coefficient']
+            level = level if level > 0.0 else (inflow / coeff) ** 2
+            slope = coeff / (2.0 * math.sqrt(level)) if level > 0.0 else 0.0
+        return np.array([[-slope / p['area']]]), np.array([[1.0 / p['area']]])
+
     def health(self, x):
         """Report an empty tank or one at its rim."""
         notes = []
