@@ -3,6 +3,7 @@ Fixed-step, real-time-oriented integrators and a registry by name.
 
 :func:`make_integrator` builds one by name; a wrong name gets an error that
 lists the valid ones.  The names are part of the product's interface.
+The step-size stability check is :mod:`dynsim_ros.integrators.stability`.
 """
 
 from dynsim_ros.integrators.adams_bashforth import AB2, AB3, AB4

@@ -6,6 +6,10 @@ asks for its inputs through ``u_at(c)``, the input to use at ``t + c T``
 (``c`` in [0, 1]); the input policy decides what that is.  Each method
 declares its order and its stage times; it is real-time compatible when no
 stage needs an input from the end of the frame, the moment its result is due.
+
+Each method also gives the characteristic polynomial of one step applied to
+the test equation ``x' = lambda x``, from which
+:mod:`dynsim_ros.integrators.stability` judges a step size.
 """
 
 
@@ -18,7 +22,13 @@ class Integrator:
     Base class of every fixed-step integrator.
 
     Subclasses set ``name``, ``order`` and ``stage_times`` and implement
-    :meth:`step`.  Multistep methods keep history; :meth:`reset` clears it.
+    :meth:`step` and :meth:`characteristic_polynomial`.  Multistep methods
+    keep history; :meth:`reset` clears it.
+
+    ``stage_times`` describes the NEXT call of :meth:`step`: a multistep
+    method that is still starting reports its starter's stage times, so a
+    caller must read it before every step (the ``subframe`` policy records an
+    input sample at each of them).
     """
 
     name = ''
@@ -67,3 +77,23 @@ class Integrator:
 
         """
         raise NotImplementedError
+
+    def characteristic_polynomial(self, z):
+        """
+        Return the characteristic polynomial of the method on ``x' = lambda x``.
+
+        Parameters
+        ----------
+        z : array_like
+            Values of ``lambda h`` (complex), one-dimensional.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(len(z), k + 1)``: for each ``z`` the coefficients, highest
+            power first, of the polynomial in ``zeta`` whose roots are the
+            method's amplification factors (``x(n) ~ zeta^n``).  The step is
+            stable when every root has ``|zeta| <= 1``.
+
+        """
+        raise NotImplementedError(f"integrator '{self.name}' declares no stability region")

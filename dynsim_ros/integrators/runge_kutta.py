@@ -2,7 +2,9 @@
 Explicit Runge-Kutta methods, each defined by its Butcher tableau.
 
 The coefficients are data: ``A`` (strictly lower triangular), weights ``B``
-and nodes ``C``; one generic :class:`RungeKutta` step serves them all.
+and nodes ``C``; one generic :class:`RungeKutta` step serves them all, and
+the stability function ``R(z) = 1 + z B^T (I - z A)^-1 1`` follows from the
+same tableau.
 """
 
 from dynsim_ros.integrators.base import Integrator
@@ -28,6 +30,28 @@ class RungeKutta(Integrator):
             xi = x + h * (self.A[i, :i] @ k[:i]) if i else x
             k[i] = model.f(t + c * h, xi, u_at(c))
         return x + h * (self.B @ k)
+
+    @classmethod
+    def stability_coefficients(cls):
+        """
+        Return the coefficients of ``R(z)``, lowest power first.
+
+        ``A`` is strictly lower triangular, so ``(I - z A)^-1`` is the finite
+        series ``sum_j (z A)^j`` and ``R(z) = 1 + sum_j z^(j+1) B^T A^j 1``,
+        a polynomial of degree ``s`` (the number of stages).
+        """
+        coefficients = [1.0]
+        v = np.ones(len(cls.B))
+        for _ in range(len(cls.B)):
+            coefficients.append(float(cls.B @ v))
+            v = cls.A @ v
+        return np.array(coefficients)
+
+    def characteristic_polynomial(self, z):
+        """Return ``zeta - R(z)`` for each ``z``: one step multiplies ``x`` by ``R(z)``."""
+        z = np.atleast_1d(np.asarray(z, dtype=complex))
+        r = np.polyval(self.stability_coefficients()[::-1], z)
+        return np.stack([np.ones_like(z), -r], axis=-1)
 
 
 class Euler(RungeKutta):
