@@ -8,6 +8,8 @@ inputs and ``p`` outputs, ``a`` has ``n*n`` numbers, ``b`` ``n*m``, ``c``
 meaning zeros.  There must be at least one state, one input and one output.
 The names become topic names: each is letters, digits and underscores, not
 starting with a digit, and every name is used once across the three lists.
+The names fix the dimensions and the topics, so a node takes them at start
+only (read-only); the matrices may change at run time with the same shapes.
 
 The default is a unit-gain first-order lag with a time constant of 1 s,
 ``x' = -x + u``, ``y = x`` (state ``x``, input ``u``, output ``y``), starting
@@ -35,10 +37,12 @@ class LTI(Model):
         Param('c', (1.0,), 'output matrix C, row-major, p*n numbers', kind='float_list'),
         Param('d', (), 'feedthrough matrix D, row-major, p*m numbers (empty = zeros)',
               kind='float_list'),
-        Param('state_names', ('x',), 'names of the n states', kind='str_list'),
-        Param('input_names', ('u',), 'names of the m inputs (input topics)', kind='str_list'),
+        Param('state_names', ('x',), 'names of the n states', kind='str_list',
+              read_only=True),
+        Param('input_names', ('u',), 'names of the m inputs (input topics)', kind='str_list',
+              read_only=True),
         Param('output_names', ('y',), 'names of the p outputs (output topics)',
-              kind='str_list'),
+              kind='str_list', read_only=True),
         Param('initial_state', (), 'state at start and after reset, n numbers '
               '(empty = zeros)', kind='float_list'),
     )
