@@ -26,10 +26,12 @@ anti-windup: use ``pid`` for integral action under limits).  A retune keeps
 the past errors and outputs, so new coefficients act on the same history.
 """
 
+import warnings
+
 from dynsim_ros.control.base import COMMON_PARAMETERS, Controller
 from dynsim_ros.params import Param, ParameterError
 import numpy as np
-from scipy.signal import cont2discrete
+from scipy.signal import BadCoefficients, cont2discrete
 
 METHODS = ('tustin', 'zoh', 'backward_euler', 'discrete')
 _SCIPY_METHOD = {'tustin': 'bilinear', 'zoh': 'zoh', 'backward_euler': 'backward_diff'}
@@ -80,7 +82,10 @@ def discretize(numerator, denominator, sample_time, method):
             '(the transfer function must be proper)')
     if len(den) == 1:
         return np.array([num[0] / den[0]]), np.array([1.0])
-    numd, dend, _ = cont2discrete((num, den), sample_time, method=_SCIPY_METHOD[method])
+    with warnings.catch_warnings():
+        # A ZOH numerator's leading coefficient is often (nearly) zero: harmless here.
+        warnings.simplefilter('ignore', BadCoefficients)
+        numd, dend, _ = cont2discrete((num, den), sample_time, method=_SCIPY_METHOD[method])
     numd = np.atleast_2d(numd)[0]
     return np.asarray(numd, float) / dend[0], np.asarray(dend, float) / dend[0]
 
