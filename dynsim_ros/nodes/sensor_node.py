@@ -1,8 +1,190 @@
-"""Placeholder until this entry point lands."""
-import sys
+"""
+The ``sensor`` node: a :class:`dynsim_ros.sensors.SensorModel` on topics.
+
+Topics (relative names, so a namespace or a remap places them):
+
+- subscribes ``input`` (``std_msgs/msg/Float64``), the true value; remap it
+  onto a plant output, e.g. ``input:=level``;
+- publishes ``measurement`` (``std_msgs/msg/Float64``) once per
+  ``sample_time``, from a timer on the node clock (so it follows
+  ``use_sim_time``), made from the latest input received;
+- publishes ``/diagnostics`` (``diagnostic_msgs/msg/DiagnosticArray``) about
+  once a second of wall time: measured publish rate, age of the last input,
+  samples taken, measurements published, dropped (dropout) and rejected
+  (non-finite) counts, and a stale flag.
+
+Behaviour:
+
+- Before the first input arrives the node publishes nothing and the
+  sensor's sample count does not advance: the sensor's first sample (where
+  its lag starts in steady state) is the first timer tick after the first
+  input.  While the delay line fills, and for a dropped sample, nothing is
+  published either.
+- A NaN or infinite input is ignored (the previous input stays in force),
+  counted and warned about at most every 5 s.
+- The parameters are the sensor model's (see
+  :mod:`dynsim_ros.sensors.sensor_model`) plus ``stale_timeout``.
+  ``sample_time``, ``seed`` and ``delay`` are read-only; a valid run-time
+  change of any other parameter takes effect at the next sample, and an
+  invalid one is refused with a reason while the old value stays.
+- The input is stale when no input arrived within ``stale_timeout`` of node
+  clock time (0, the default, means three sample times) or none arrived
+  yet; the diagnostic status is then WARN.
+
+A bad parameter at start is one ``error:`` line and exit status 2; Ctrl-C
+or SIGTERM end the node with status 0.
+"""
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from dynsim_ros.nodes.common import finite, ParameterBinding, run_node
+from dynsim_ros.params import Param
+from dynsim_ros.sensors import SensorModel
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+#: Parameters of the node itself (the sensor model's come first).
+NODE_PARAMETERS = (
+    Param('stale_timeout', 0.0, 'input older than this is reported stale '
+          '(0 = three sample times)', unit='s', minimum=0.0),
+)
+
+#: Wall-clock period of the diagnostics [s].
+DIAGNOSTICS_PERIOD = 1.0
+
+#: Shortest interval between two warnings about non-finite inputs [s].
+WARN_PERIOD = 5.0
+
+_MODEL_NAMES = tuple(p.name for p in SensorModel.parameters)
 
 
-def main():
-    """Report that this entry point is not built yet."""
-    print('not implemented yet', file=sys.stderr)
-    return 2
+def _model_values(values):
+    """Return the sensor model's share of the node's parameter values."""
+    return {k: v for k, v in values.items() if k in _MODEL_NAMES}
+
+
+class SensorNode(Node):
+    """
+    Sample a ``Float64`` input through a sensor model and publish the measurement.
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (e.g. ``context``,
+        ``parameter_overrides``, ``cli_args``); the node name defaults to
+        ``sensor``.
+
+    Raises
+    ------
+    dynsim_ros.nodes.common.StartupError
+        When a parameter value given at start is not allowed.
+
+    """
+
+    def __init__(self, node_name='sensor', **kwargs):
+        super().__init__(node_name, **kwargs)
+        self._binding = ParameterBinding(
+            self, SensorModel.parameters + NODE_PARAMETERS,
+            check=lambda values: SensorModel.validate(_model_values(values)),
+            on_change=self._changed)
+        self.sensor = SensorModel(**_model_values(self._binding.values))
+        self._latest = None
+        self._last_input = None
+        self.received = 0
+        self.rejected = 0
+        self.published = 0
+        self._report = None
+        self._rejected_reported = 0
+        self._publisher = self.create_publisher(Float64, 'measurement', 10)
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(Float64, 'input', self._on_input, 10)
+        self.create_timer(self._binding['sample_time'], self._on_sample)
+        self.create_timer(DIAGNOSTICS_PERIOD, self._on_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _changed(self, changed):
+        """Apply accepted run-time changes to the sensor model (next sample on)."""
+        values = _model_values(changed)
+        if values:
+            self.sensor.update(**values)
+
+    def _on_input(self, msg):
+        """Keep the latest finite input; count and warn about the others."""
+        if not finite(msg.data):
+            self.rejected += 1
+            self.get_logger().warning(
+                f'ignored a non-finite input sample ({msg.data!r}) on '
+                f"'{self.resolve_topic_name('input')}'; {self.rejected} so far",
+                throttle_duration_sec=WARN_PERIOD)
+            return
+        self._latest = float(msg.data)
+        self._last_input = self.get_clock().now()
+        self.received += 1
+
+    def _on_sample(self):
+        """Take one sample of the latest input and publish the measurement, if any."""
+        if self._latest is None:
+            return
+        value = self.sensor.sample(self._latest)
+        if value is not None:
+            self._publisher.publish(Float64(data=value))
+            self.published += 1
+
+    def stale_timeout(self):
+        """Return the input age [s] beyond which the input is stale."""
+        timeout = self._binding['stale_timeout']
+        return timeout if timeout > 0.0 else 3.0 * self._binding['sample_time']
+
+    def _on_diagnostics(self):
+        """Publish the node's status on ``/diagnostics``."""
+        now = self.get_clock().now()
+        rate = None
+        if self._report is not None:
+            elapsed = (now - self._report[0]).nanoseconds * 1e-9
+            if elapsed > 0.0:
+                rate = (self.published - self._report[1]) / elapsed
+        self._report = (now, self.published)
+
+        age = None
+        if self._last_input is not None:
+            age = max((now - self._last_input).nanoseconds * 1e-9, 0.0)
+        timeout = self.stale_timeout()
+        stale = age is None or age > timeout
+        new_rejected = self.rejected - self._rejected_reported
+        self._rejected_reported = self.rejected
+
+        problems = []
+        if age is None:
+            problems.append('no input received yet')
+        elif stale:
+            problems.append(f'input stale ({age:.3g} s old)')
+        if new_rejected:
+            problems.append(f'{new_rejected} non-finite input sample(s) ignored')
+        level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
+        message = '; '.join(problems) or 'measuring'
+
+        period = self._binding['sample_time']
+        values = {
+            'publish rate [Hz]': 'n/a' if rate is None else f'{rate:.4g}',
+            'expected rate [Hz]': f'{1.0 / period:.4g}',
+            'input age [s]': 'n/a' if age is None else f'{age:.4g}',
+            'stale': 'true' if stale else 'false',
+            'stale timeout [s]': f'{timeout:.4g}',
+            'inputs received': str(self.received),
+            'samples': str(self.sensor.samples),
+            'published': str(self.published),
+            'dropped (dropout)': str(self.sensor.dropped),
+            'rejected (non-finite input)': str(self.rejected),
+        }
+        status = DiagnosticStatus(
+            level=level, name=f'{self.get_fully_qualified_name()}: sensor',
+            message=message, hardware_id='dynsim_ros sensor',
+            values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = now.to_msg()
+        self._diagnostics.publish(array)
+
+
+def main(args=None):
+    """Run the ``sensor`` node; return the exit status."""
+    return run_node(SensorNode, args)
