@@ -282,10 +282,15 @@ def test_validation_messages(values, name, allowed):
     assert allowed in message
 
 
-def test_stable_explicit_lag_is_accepted():
-    """Euler is fine where it is stable (T < 2 taus)."""
-    model = SensorModel(integrator='euler', time_constant=0.1, sample_time=0.15)
-    assert model.sample(1.0) == 1.0
+@pytest.mark.parametrize('name, limit', [('euler', 2.0), ('rk2_heun', 2.0), ('rk4', 2.7853)])
+def test_explicit_lag_stability_limit(name, limit):
+    """An explicit method is accepted just inside its real-axis limit, refused just outside."""
+    # Real-axis stability limits of T / taus: 2 for RK-1 and RK-2, about 2.7853 for RK-4.
+    tau = 0.1
+    model = SensorModel(integrator=name, time_constant=tau, sample_time=0.98 * limit * tau)
+    assert model.sample(1.0) == pytest.approx(1.0, abs=1e-12)
+    with pytest.raises(ParameterError, match='stable only for sample_time'):
+        SensorModel(integrator=name, time_constant=tau, sample_time=1.02 * limit * tau)
 
 
 def test_update_refuses_read_only_and_bad_values():

@@ -57,6 +57,7 @@ import collections
 import math
 
 from dynsim_ros.integrators import INTEGRATORS, make_integrator
+from dynsim_ros.integrators.stability import ray_limit
 from dynsim_ros.models.base import Model
 from dynsim_ros.params import Param, ParameterError, validate_all
 from dynsim_ros.policies import make_policy
@@ -220,19 +221,18 @@ class SensorModel:
     def _check_stable(params):
         """Refuse an integrator whose step diverges on the lag at this sample time."""
         name = params['integrator']
-        z = -params['sample_time'] / params['time_constant']
+        period, tau = params['sample_time'], params['time_constant']
         try:
-            poly = make_integrator(name).characteristic_polynomial([z])[0]
+            limit = ray_limit(make_integrator(name), -1.0 + 0.0j)
         except NotImplementedError:
             return
-        radius = max(abs(r) for r in np.roots(poly)) if len(poly) > 1 else 0.0
-        if radius > 1.0 + 1e-12:
+        if period > limit * tau:
             raise ParameterError(
                 'integrator', name,
                 f"a method stable on the sensor lag: '{name}' diverges with sample_time "
-                f"{params['sample_time']:g} s and time_constant {params['time_constant']:g} s "
-                f'(lambda T = {z:g}, amplification {radius:.3g}); use zoh, a smaller '
-                'sample_time or a larger time_constant')
+                f'{period:g} s and time_constant {tau:g} s; it is stable only for '
+                f'sample_time <= {limit:.4g} time_constant (here {limit * tau:.4g} s); use '
+                'zoh, a smaller sample_time or a larger time_constant')
 
     def update(self, **values):
         """
