@@ -1,8 +1,292 @@
-"""Placeholder until this entry point lands."""
-import sys
+"""
+The ``controller`` node: a discrete controller between a measurement and a command.
+
+Subscribes ``measurement`` and ``setpoint`` and publishes ``command`` (all
+``std_msgs/msg/Float64``, relative names, so they can be remapped) once per
+``sample_time`` from a timer on the node's clock (it follows
+``use_sim_time``).  The controller (``type`` = ``pid``, ``lead_lag`` or
+``transfer_function``) is the ROS-free :mod:`dynsim_ros.control` object; its
+parameters are node parameters, and a change at run time retunes it (a PID
+bumplessly).
+
+Behaviour at every sample:
+
+* the setpoint is the last ``setpoint`` message (``initial_setpoint`` until
+  one arrives) or, when ``setpoint_profile`` is set, the profile's value at
+  the time since the node started; the node then publishes that setpoint on
+  ``setpoint`` (so a recorder sees it) and ignores incoming setpoints;
+* before the first measurement the node publishes ``failsafe_command`` and
+  does not run the controller (a recorder gets a complete command series);
+* when the last measurement is older than ``measurement_timeout`` (0 =
+  never stale) the controller is paused and the node publishes the last
+  command (``stale_action`` = ``hold``) or ``failsafe_command``
+  (``failsafe``); when measurements return the controller resumes from its
+  paused state;
+* otherwise the controller runs once on the latest measurement.
+
+NaN and infinite samples are ignored, counted and warned about (throttled).
+``/diagnostics`` gets a status about once a second (steady clock).
+"""
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from dynsim_ros.control import controller_class, CONTROLLER_TYPES
+from dynsim_ros.nodes.common import finite, ParameterBinding, run_node
+from dynsim_ros.params import Param, ParameterError
+from dynsim_ros.signals import FORMS, Signal
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+TYPE_PARAMETER = Param('type', 'pid', 'Controller type', kind='str',
+                       choices=tuple(CONTROLLER_TYPES), read_only=True)
+
+NODE_PARAMETERS = (
+    Param('setpoint_profile', '', 'Setpoint SPEC of the time since start (const:V, '
+          "step:V0,V1,T_STEP, ramp:V0,SLOPE, sine:OFFSET,AMPLITUDE,FREQ_HZ); '' = take the "
+          'setpoint from the setpoint topic', kind='str'),
+    Param('initial_setpoint', 0.0, 'Setpoint until the first setpoint message arrives'),
+    Param('measurement_timeout', 0.0,
+          'Age after which the last measurement is stale (0 = never stale)', unit='s',
+          minimum=0.0),
+    Param('stale_action', 'failsafe', 'What to publish while the measurement is stale: the '
+          'last command (hold) or failsafe_command', kind='str', choices=('hold', 'failsafe')),
+    Param('failsafe_command', 0.0, 'Command before the first measurement and, with '
+          'stale_action failsafe, while the measurement is stale'),
+)
+
+_WARN_PERIOD = 5.0  # s between repeated warnings about rejected samples
 
 
-def main():
-    """Report that this entry point is not built yet."""
-    print('not implemented yet', file=sys.stderr)
-    return 2
+def _profile(spec):
+    """Return the Signal of a ``setpoint_profile`` value, or None when it is empty."""
+    if not spec.strip():
+        return None
+    try:
+        return Signal(spec)
+    except ValueError:
+        raise ParameterError('setpoint_profile', spec,
+                             f"'' (use the setpoint topic) or {FORMS}") from None
+
+
+class ControllerNode(Node):
+    """
+    The ``controller`` node; see the module docstring.
+
+    Raises
+    ------
+    dynsim_ros.nodes.common.StartupError
+        When a parameter given at start is not allowed.
+
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__('controller', **kwargs)
+        self._type = ParameterBinding(self, (TYPE_PARAMETER,))['type']
+        self._cls = controller_class(self._type)
+        self._names = tuple(p.name for p in self._cls.parameters)
+        self._warn_foreign_parameters()
+        self._binding = ParameterBinding(self, self._cls.parameters + NODE_PARAMETERS,
+                                         check=self._check, on_change=self._on_change)
+        values = self._binding.values
+        self.controller = self._cls(**{n: values[n] for n in self._names})
+        self._profile = _profile(values['setpoint_profile'])
+
+        self._measurement = None
+        self._measurement_time = None
+        self._topic_setpoint = None
+        self.setpoint = values['initial_setpoint']
+        self.command = values['failsafe_command']
+        self.action = 'waiting'
+        self.counts = {'commands': 0, 'saturated': 0, 'rejected_measurements': 0,
+                       'rejected_setpoints': 0}
+
+        self._command_pub = self.create_publisher(Float64, 'command', 10)
+        self._setpoint_pub = None
+        if self._profile is not None:
+            self._setpoint_pub = self.create_publisher(Float64, 'setpoint', 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(Float64, 'measurement', self._on_measurement, 10)
+        self.create_subscription(Float64, 'setpoint', self._on_setpoint, 10)
+
+        self._start = self.get_clock().now()
+        self._diag_last = (self._start, 0)
+        self.create_timer(self.controller.sample_time, self._tick)
+        self.create_timer(1.0, self._publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(
+            f'{self._type} controller, sample time {self.controller.sample_time:g} s, '
+            'setpoint from ' + (f"profile '{self._profile.spec}'" if self._profile
+                                else 'the setpoint topic'))
+
+    # Parameters -----------------------------------------------------------
+
+    def _warn_foreign_parameters(self):
+        """Warn about given parameters that belong to other controller types only."""
+        given = set(getattr(self, '_parameter_overrides', {}))
+        own = set(self._names)
+        for name, cls in CONTROLLER_TYPES.items():
+            for spec in cls.parameters:
+                if spec.name in given and spec.name not in own:
+                    self.get_logger().warning(
+                        f"parameter '{spec.name}' belongs to controller type '{name}', not "
+                        f"'{self._type}'; it is ignored (this type has: {', '.join(self._names)})")
+                    given.discard(spec.name)
+
+    def _check(self, values):
+        """Reject a set of values the controller or the profile would refuse."""
+        self._cls.check({n: values[n] for n in self._names})
+        _profile(values['setpoint_profile'])
+
+    def _on_change(self, changed):
+        """Apply accepted run-time changes: retune the controller, switch the profile."""
+        tuning = {n: v for n, v in changed.items() if n in self._names}
+        if tuning:
+            self.controller.retune(**tuning)
+            self.get_logger().info('retuned: ' + ', '.join(
+                f'{n}={v!r}' for n, v in sorted(tuning.items())))
+        if 'setpoint_profile' in changed:
+            self._profile = _profile(changed['setpoint_profile'])
+            if self._profile is not None and self._setpoint_pub is None:
+                self._setpoint_pub = self.create_publisher(Float64, 'setpoint', 10)
+
+    # Topics -----------------------------------------------------------------
+
+    def _on_measurement(self, msg):
+        """Keep the latest finite measurement and when it arrived."""
+        if not finite(msg.data):
+            self.counts['rejected_measurements'] += 1
+            self.get_logger().warning(
+                f'ignoring non-finite measurement {msg.data!r} '
+                f"({self.counts['rejected_measurements']} so far)",
+                throttle_duration_sec=_WARN_PERIOD)
+            return
+        self._measurement = msg.data
+        self._measurement_time = self.get_clock().now()
+
+    def _on_setpoint(self, msg):
+        """Keep the latest finite setpoint (ignored while a profile is in use)."""
+        if self._profile is not None:
+            return
+        if not finite(msg.data):
+            self.counts['rejected_setpoints'] += 1
+            self.get_logger().warning(
+                f'ignoring non-finite setpoint {msg.data!r} '
+                f"({self.counts['rejected_setpoints']} so far)",
+                throttle_duration_sec=_WARN_PERIOD)
+            return
+        self._topic_setpoint = msg.data
+
+    # Sampling ---------------------------------------------------------------
+
+    def measurement_age(self, now=None):
+        """Return the age of the last measurement [s] (node clock), or None before one."""
+        if self._measurement_time is None:
+            return None
+        now = self.get_clock().now() if now is None else now
+        return (now - self._measurement_time).nanoseconds * 1e-9
+
+    def _tick(self):
+        """One sample: choose the setpoint, run or pause the controller, publish."""
+        values = self._binding.values
+        now = self.get_clock().now()
+        if self._profile is not None:
+            self.setpoint = self._profile((now - self._start).nanoseconds * 1e-9)
+            self._setpoint_pub.publish(Float64(data=self.setpoint))
+        elif self._topic_setpoint is not None:
+            self.setpoint = self._topic_setpoint
+        else:
+            self.setpoint = values['initial_setpoint']
+
+        age = self.measurement_age(now)
+        timeout = values['measurement_timeout']
+        if age is None:
+            action, command = 'waiting', values['failsafe_command']
+        elif timeout > 0.0 and age > timeout:
+            action = values['stale_action']
+            command = self.command if action == 'hold' else values['failsafe_command']
+        else:
+            action = 'control'
+            command = self.controller.update(self.setpoint, self._measurement)
+            if self.controller.saturated:
+                self.counts['saturated'] += 1
+        if action != self.action:
+            self._log_transition(action, age)
+        self.action = action
+        self.command = command
+        self._command_pub.publish(Float64(data=float(command)))
+        self.counts['commands'] += 1
+
+    def _log_transition(self, action, age):
+        """Log when the node starts or stops controlling."""
+        log = self.get_logger()
+        if action == 'control':
+            log.info('measurement received: controlling')
+        elif action != 'waiting':
+            values = self._binding.values
+            what = ('holding the last command' if action == 'hold'
+                    else f"publishing failsafe_command {values['failsafe_command']:g}")
+            log.warning(f'measurement stale ({age:.3f} s old > measurement_timeout '
+                        f"{values['measurement_timeout']:g} s): {what}")
+
+    # Diagnostics --------------------------------------------------------------
+
+    def diagnostic_status(self):
+        """Return the node's current DiagnosticStatus."""
+        values = self._binding.values
+        now = self.get_clock().now()
+        last_time, last_count = self._diag_last
+        elapsed = (now - last_time).nanoseconds * 1e-9
+        rate = (self.counts['commands'] - last_count) / elapsed if elapsed > 0.0 else 0.0
+        self._diag_last = (now, self.counts['commands'])
+        age = self.measurement_age(now)
+        stale = self.action in ('hold', 'failsafe')
+        status = DiagnosticStatus(name=f'{self.get_name()}: controller',
+                                  hardware_id=self.get_fully_qualified_name())
+        if self.action == 'waiting':
+            status.level = DiagnosticStatus.WARN
+            status.message = ('no measurement yet: publishing failsafe_command '
+                              f"{values['failsafe_command']:g}")
+        elif stale:
+            status.level = DiagnosticStatus.ERROR
+            status.message = (f'measurement stale ({age:.3f} s old): '
+                              + ('holding the last command' if self.action == 'hold'
+                                 else 'publishing failsafe_command '
+                                 f"{values['failsafe_command']:g}"))
+        else:
+            status.level = DiagnosticStatus.OK
+            status.message = 'controlling' + (' (command saturated)'
+                                              if self.controller.saturated else '')
+        fields = {
+            'type': self._type,
+            'sample_time': f'{self.controller.sample_time:g}',
+            'command_rate': f'{rate:.3f}',
+            'commands_published': self.counts['commands'],
+            'command': f'{self.command:.9g}',
+            'setpoint': f'{self.setpoint:.9g}',
+            'setpoint_source': 'profile' if self._profile is not None else 'topic',
+            'measurement_age': 'none' if age is None else f'{age:.3f}',
+            'measurement_timeout': f"{values['measurement_timeout']:g}",
+            'stale': str(stale).lower(),
+            'stale_action': values['stale_action'],
+            'action': self.action,
+            'saturated_commands': self.counts['saturated'],
+            'rejected_measurements': self.counts['rejected_measurements'],
+            'rejected_setpoints': self.counts['rejected_setpoints'],
+        }
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in fields.items()]
+        return status
+
+    def _publish_diagnostics(self):
+        """Publish the status on ``/diagnostics``."""
+        msg = DiagnosticArray(status=[self.diagnostic_status()])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(msg)
+
+
+def main(args=None):
+    """Run the ``controller`` node; return the exit status."""
+    return run_node(ControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

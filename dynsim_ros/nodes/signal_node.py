@@ -1,8 +1,64 @@
-"""Placeholder until this entry point lands."""
-import sys
+"""
+The ``signal`` node: a scalar signal of time on a topic, e.g. a disturbance step.
+
+Publishes one ``std_msgs/msg/Float64`` on ``signal`` (remap it, e.g.
+``signal:=disturbance``) every ``sample_time``, from a timer on the node's
+clock (it follows ``use_sim_time``).  The value is ``profile`` (a
+:class:`dynsim_ros.signals.Signal` SPEC) at the time since the node started;
+with simulated time and no ``/clock`` received yet, that start is simulated
+time 0, so the profile's times are simulated times.  ``profile`` may change
+at run time; the time base stays the node's start.
+"""
+
+from dynsim_ros.nodes.common import ParameterBinding, run_node
+from dynsim_ros.params import Param, ParameterError
+from dynsim_ros.signals import FORMS, Signal
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+PARAMETERS = (
+    Param('profile', 'const:0', f'Signal SPEC of the time since start: {FORMS}', kind='str'),
+    Param('sample_time', 0.01, 'Publishing period', unit='s', minimum=0.0, min_exclusive=True,
+          read_only=True),
+)
 
 
-def main():
-    """Report that this entry point is not built yet."""
-    print('not implemented yet', file=sys.stderr)
-    return 2
+def _signal(spec):
+    """Return the Signal of a ``profile`` value, or raise a ParameterError naming it."""
+    try:
+        return Signal(spec)
+    except ValueError:
+        raise ParameterError('profile', spec, FORMS) from None
+
+
+class SignalNode(Node):
+    """The ``signal`` node; see the module docstring."""
+
+    def __init__(self, **kwargs):
+        super().__init__('signal', **kwargs)
+        self._binding = ParameterBinding(
+            self, PARAMETERS, check=lambda values: _signal(values['profile']),
+            on_change=self._on_change)
+        self._signal = _signal(self._binding['profile'])
+        self._pub = self.create_publisher(Float64, 'signal', 10)
+        self._start = self.get_clock().now()
+        self.create_timer(self._binding['sample_time'], self._tick)
+
+    def _on_change(self, changed):
+        """Switch to a new profile accepted at run time."""
+        if 'profile' in changed:
+            self._signal = _signal(changed['profile'])
+
+    def _tick(self):
+        """Publish the profile's value now."""
+        t = (self.get_clock().now() - self._start).nanoseconds * 1e-9
+        self._pub.publish(Float64(data=float(self._signal(t))))
+
+
+def main(args=None):
+    """Run the ``signal`` node; return the exit status."""
+    return run_node(SignalNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
