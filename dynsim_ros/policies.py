@@ -36,6 +36,7 @@ class InputPolicy:
     def reset(self):
         """Forget every sample."""
         self._history = []
+        self._frame = {}
         self._t = 0.0
         self._h = 0.0
 

@@ -1,0 +1,152 @@
+"""
+Run a plant offline, as fast as possible, with the objects the plant node uses.
+
+:func:`run` steps a :class:`dynsim_ros.simulation.Simulation` from ``t = 0``
+to the end and returns every frame.  Inputs are functions of time.  With
+the ``exact`` policy the integrator stages get those functions at their own
+times; with a stream policy (``hold``, ``subframe``, ...) the run does what a
+node's input stream would: at each time the policy samples (``t_n + c h``)
+it records the input function's value there, as a node records the latest
+value received, and the policy builds the stage inputs from those samples.
+"""
+
+import math
+
+from dynsim_ros.params import ParameterError
+from dynsim_ros.policies import make_policy
+from dynsim_ros.simulation import Simulation
+import numpy as np
+
+#: Longest run :func:`run` accepts, in frames.
+MAX_FRAMES = 10_000_000
+
+
+def frame_count(duration, step_size):
+    """
+    Return the number of frames of a run: ``round(duration / step_size)``.
+
+    Raises
+    ------
+    ValueError
+        When either is not a finite number > 0 (a ParameterError), or the run is longer than
+        ``MAX_FRAMES`` frames.
+
+    """
+    for name, value in (('step_size', step_size), ('duration', duration)):
+        if (isinstance(value, bool) or not isinstance(value, (int, float, np.floating))
+                or not math.isfinite(value) or value <= 0.0):
+            raise ParameterError(name, value, 'a finite number > 0 [s]')
+    frames = round(float(duration) / float(step_size))
+    if frames > MAX_FRAMES:
+        raise ValueError(f'duration {duration!r} s / step_size {step_size!r} s = {frames} '
+                         f'frames is more than the limit of {MAX_FRAMES}')
+    return frames
+
+
+def input_function(model, inputs=None):
+    """
+    Return ``u(t)``: the model's input vector from per-input functions of time.
+
+    Parameters
+    ----------
+    model : dynsim_ros.models.base.Model
+        Gives ``input_names`` and ``input_range``.
+    inputs : dict, optional
+        Input name -> callable of time [s] returning a number; inputs not
+        given are 0.
+
+    Raises
+    ------
+    ValueError
+        For a name that is not one of the model's inputs (at once) and, when
+        ``u(t)`` is called, for a value that is not finite or is outside the
+        input's allowed range.
+
+    """
+    inputs = dict(inputs or {})
+    names = tuple(model.input_names)
+    unknown = [name for name in inputs if name not in names]
+    if unknown:
+        raise ValueError(f"unknown input '{unknown[0]}' for plant '{model.name}'; its inputs: "
+                         + (', '.join(names) or 'none'))
+    functions = [inputs.get(name) for name in names]
+    ranges = [model.input_range(name) for name in names]
+
+    def u(t):
+        """Return the input vector at time ``t`` [s]."""
+        values = np.zeros(len(names))
+        for i, function in enumerate(functions):
+            if function is None:
+                continue
+            value = function(t)
+            low, high = ranges[i]
+            if (isinstance(value, bool) or not isinstance(value, (int, float, np.number))
+                    or not math.isfinite(value) or not low <= value <= high):
+                raise ValueError(
+                    f"input '{names[i]}' = {value!r} at t = {t:g} s is not allowed: "
+                    f'a finite number in [{low:g}, {high:g}]')
+            values[i] = value
+        return values
+
+    return u
+
+
+def run(model, integrator, policy_name, step_size, duration, inputs=None):
+    """
+    Simulate ``model`` from ``t = 0`` to ``duration``; return every frame.
+
+    Parameters
+    ----------
+    model : dynsim_ros.models.base.Model
+        The plant (its initial state is the start).
+    integrator : dynsim_ros.integrators.base.Integrator or str
+        The method, or its name.
+    policy_name : str
+        ``exact`` or a stream policy (``hold``, ``subframe``,
+        ``extrapolate_linear``, ``extrapolate_quadratic``, ``delay``).
+    step_size : float
+        Frame length ``h`` [s].
+    duration : float
+        End time [s]; the run has ``round(duration / h)`` frames.
+    inputs : dict, optional
+        Input name -> callable of time [s]; inputs not given are 0.
+
+    Returns
+    -------
+    t : numpy.ndarray
+        ``t_n = n h`` for ``n = 0 .. N``, shape ``(N + 1,)``.
+    states : numpy.ndarray
+        ``x_n``, shape ``(N + 1, len(model.state_names))``.
+    outputs : numpy.ndarray
+        ``g(t_n, x_n, u(t_n))``, shape ``(N + 1, len(model.output_names))``.
+
+    Raises
+    ------
+    ValueError
+        For a bad step size, duration, policy, integrator name or input
+        (unknown name, value out of range); :class:`dynsim_ros.policies.PolicyError`
+        for a policy that cannot serve the method;
+        :class:`dynsim_ros.integrators.base.IntegratorError` for a method
+        that cannot integrate the model.
+
+    """
+    frames = frame_count(duration, step_size)
+    h = float(step_size)
+    u = input_function(model, inputs)
+    if isinstance(integrator, str):
+        from dynsim_ros.integrators import make_integrator
+        integrator = make_integrator(integrator)
+    policy = make_policy(policy_name, u if policy_name == 'exact' else None)
+    sim = Simulation(model, integrator, policy, h)
+    times = np.empty(frames + 1)
+    states = np.empty((frames + 1, len(model.state_names)))
+    outputs = np.empty((frames + 1, len(model.output_names)))
+    with np.errstate(all='ignore'):
+        for n in range(frames + 1):
+            t = sim.t
+            times[n] = t
+            states[n] = sim.x
+            outputs[n] = sim.outputs(u(t))
+            if n < frames:
+                sim.advance(lambda c, t=t: u(t + c * h))
+    return times, states, outputs

@@ -1,0 +1,274 @@
+"""
+ROS 2 parameter files (YAML) and ``NAME=VALUE`` overrides, read without ROS.
+
+A ROS 2 parameters file maps node names to ``ros__parameters`` blocks::
+
+    /**:
+      ros__parameters:
+        use_sim_time: false
+    /sim/tank_plant:
+      ros__parameters:
+        area: 0.93
+        integrator: rk4
+
+Node names may be fully qualified (``/ns/node``), relative (``node``),
+nested by namespace (``ns: {node: {ros__parameters: ...}}``) or contain
+wildcards: ``*`` matches within one name token, ``**`` any number of tokens
+(``/**`` is every node).  A mapping inside ``ros__parameters`` stands for
+dotted names (``a: {b: 1}`` is ``a.b = 1``).
+
+Scalars follow YAML 1.1 as ROS reads it, except that every number spelled
+like one is a number (PyYAML alone reads ``1e-3`` as a string).
+
+Every problem with a file is a :class:`ParamFileError` whose one-line
+message names the file, the line when known, and what is expected.
+"""
+
+import re
+
+import yaml
+
+#: What a parameters file must look like, for error messages.
+EXPECTED = 'expected a ROS 2 parameters file: NODE_NAME: {ros__parameters: {NAME: VALUE, ...}}'
+
+_NAME = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$')
+_FLOAT = re.compile(r"""^(?:
+    [-+]?[0-9][0-9_]*\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+  | [-+]?[0-9][0-9_]*[eE][-+]?[0-9]+
+  | [-+]?\.[0-9][0-9_]*(?:[eE][-+]?[0-9]+)?
+  | [-+]?\.(?:inf|Inf|INF)
+  | \.(?:nan|NaN|NAN))$""", re.X)
+
+
+class ParamFileError(ValueError):
+    """A parameters file that cannot be used; the message says why."""
+
+
+class _Loader(yaml.SafeLoader):
+    """Safe YAML loader that also reads ``1e-3`` and ``1.0e3`` as numbers."""
+
+
+_Loader.add_implicit_resolver('tag:yaml.org,2002:float', _FLOAT, list('-+0123456789.'))
+
+
+def _one_line(text):
+    """Return ``text`` with all whitespace runs (newlines too) made single spaces."""
+    return ' '.join(str(text).split())
+
+
+def _yaml_problem(err):
+    """Return ``(line, column, problem)`` of a YAML error; line and column may be None."""
+    mark = getattr(err, 'problem_mark', None)
+    problem = getattr(err, 'problem', None) or getattr(err, 'context', None) or str(err)
+    if mark is None:
+        return None, None, _one_line(problem)
+    return mark.line + 1, mark.column + 1, _one_line(problem)
+
+
+def _flatten(params, prefix, out):
+    """Store nested mappings of ``params`` in ``out`` under dotted names."""
+    for key, value in params.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, dict):
+            _flatten(value, name + '.', out)
+        else:
+            out[name] = value
+    return out
+
+
+def _walk(mapping, prefix, blocks, path):
+    """Collect ``(node_name, parameters)`` blocks from a (namespace) mapping."""
+    for key, value in mapping.items():
+        key = str(key)
+        if key == 'ros__parameters':
+            raise ParamFileError(
+                f"params file '{path}': 'ros__parameters' must be under a node name; "
+                + EXPECTED)
+        name = f"{prefix.rstrip('/')}/{key.lstrip('/')}" if prefix else key
+        if not isinstance(value, dict):
+            continue
+        if 'ros__parameters' in value:
+            params = value['ros__parameters']
+            if params is None:
+                params = {}
+            if not isinstance(params, dict):
+                raise ParamFileError(
+                    f"params file '{path}': the ros__parameters of '{name}' are not a "
+                    f'mapping of NAME: VALUE (got {params!r}); ' + EXPECTED)
+            blocks.append((name, _flatten(params, '', {})))
+        _walk({k: v for k, v in value.items() if k != 'ros__parameters'}, name, blocks, path)
+    return blocks
+
+
+def read_blocks(path):
+    """
+    Return every ``(node_name, parameters)`` block of a parameters file, in file order.
+
+    ``node_name`` is the key as written (with namespaces of nested mappings
+    joined by ``/``); ``parameters`` maps dotted names to values.
+
+    Raises
+    ------
+    ParamFileError
+        When the file cannot be read, is not valid YAML or has no
+        ``ros__parameters`` block.
+
+    """
+    try:
+        with open(path, encoding='utf-8') as stream:
+            text = stream.read()
+    except (OSError, UnicodeDecodeError) as err:
+        reason = err.strerror if isinstance(err, OSError) and err.strerror else err
+        raise ParamFileError(f"params file '{path}' cannot be read: {_one_line(reason)}") from None
+    try:
+        data = yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as err:
+        line, column, problem = _yaml_problem(err)
+        where = f' (line {line}, column {column})' if line is not None else ''
+        raise ParamFileError(
+            f"params file '{path}' is not valid YAML{where}: {problem}; " + EXPECTED) from None
+    blocks = _walk(data, '', [], path) if isinstance(data, dict) else []
+    if not blocks:
+        raise ParamFileError(f"params file '{path}' has no ros__parameters block; " + EXPECTED)
+    return blocks
+
+
+def _key_regex(key):
+    """Return a regex matching the fully qualified node names that ``key`` selects."""
+    tokens = [t for t in key.strip('/').split('/') if t]
+    parts = []
+    for token in tokens:
+        if token == '**':
+            parts.append('(?:/[^/]+)*')
+        else:
+            parts.append('/' + '[^/]*'.join(re.escape(p) for p in token.split('*')))
+    return re.compile('^' + ''.join(parts) + '$')
+
+
+def _rank(key):
+    """Return 0 for a key selecting every node, 1 for another wildcard, 2 for a name."""
+    if key.strip('/') == '**':
+        return 0
+    return 1 if '*' in key else 2
+
+
+def matches(key, node_name):
+    """
+    Return whether the node-name key ``key`` of a parameters file selects ``node_name``.
+
+    A fully qualified ``node_name`` (``/ns/node``) is matched against the
+    whole key, a relative key being in the root namespace.  A bare name
+    (``node``) has no known namespace, so only the key's last token counts
+    (``/**`` and ``/ns/node`` both select ``node``).
+    """
+    key = str(key)
+    if _rank(key) == 0:
+        return True
+    if node_name.startswith('/'):
+        return bool(_key_regex(key).match('/' + node_name.strip('/')))
+    last = key.strip('/').split('/')[-1]
+    if last == '**':
+        return True
+    return bool(_key_regex(last).match('/' + node_name))
+
+
+def select(blocks, node_name):
+    """
+    Return the parameters that apply to ``node_name`` from ``read_blocks`` output.
+
+    Every block whose key matches is used: ``/**`` first, then other
+    wildcard keys, then exact names, later blocks overriding earlier ones of
+    the same kind.  When no block names the node (``/**`` aside), the first
+    other block of the file is used, over the ``/**`` ones.
+
+    Parameters
+    ----------
+    blocks : list of (str, dict)
+        As returned by :func:`read_blocks`.
+    node_name : str or sequence of str
+        The node's name, or several names any of which may match.
+
+    """
+    names = [node_name] if isinstance(node_name, str) else list(node_name)
+    chosen = [(key, params) for key, params in blocks
+              if any(matches(key, name) for name in names)]
+    if all(_rank(key) == 0 for key, _ in chosen):
+        rest = [block for block in blocks if block not in chosen]
+        chosen += rest[:1]
+    merged = {}
+    for _, params in sorted(chosen, key=lambda block: _rank(block[0])):
+        merged.update(params)
+    return merged
+
+
+def load_parameters(path, node_name):
+    """
+    Return the parameters a parameters file gives the node ``node_name``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The YAML file.
+    node_name : str or sequence of str
+        The node's (bare or fully qualified) name, or several candidates.
+
+    Returns
+    -------
+    dict
+        Parameter values by (dotted) name: the matching block merged over
+        ``/**``, else the first block (see :func:`select`).
+
+    Raises
+    ------
+    ParamFileError
+        When the file cannot be read, is not valid YAML or has no
+        ``ros__parameters`` block.
+
+    """
+    return select(read_blocks(path), node_name)
+
+
+def parse_value(text):
+    """
+    Return a parameter value written as YAML, as in a parameters file.
+
+    Raises
+    ------
+    ValueError
+        For text that is not YAML, is empty or null, or is a mapping.
+
+    """
+    try:
+        value = yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as err:
+        raise ValueError(f'not valid YAML: {_yaml_problem(err)[2]}') from None
+    if value is None:
+        raise ValueError('a value is needed (a number, true/false, a string or a [list])')
+    if isinstance(value, dict):
+        raise ValueError('a mapping is not a parameter value; set NAME.KEY=VALUE instead')
+    return value
+
+
+def parse_set(text):
+    """
+    Return ``(name, value)`` from a ``NAME=VALUE`` override, VALUE read as YAML.
+
+    Examples: ``area=2.0``, ``a=[-2.0]``, ``state_names=[c1, c2]``,
+    ``outflow_model=sqrt``, ``allow_unstable=true``.
+
+    Raises
+    ------
+    ValueError
+        When the text is not ``NAME=VALUE`` or VALUE is not a parameter value.
+
+    """
+    name, sep, raw = str(text).partition('=')
+    name = name.strip()
+    form = "expected NAME=VALUE, e.g. --set area=2.0 or --set 'a=[-2.0]'"
+    if not sep or not _NAME.match(name):
+        raise ValueError(f'--set {text!r}: {form}')
+    try:
+        value = parse_value(raw)
+    except ValueError as err:
+        raise ValueError(f'--set {text!r}: {err}') from None
+    return name, value
