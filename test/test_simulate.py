@@ -190,6 +190,12 @@ PARAMS = """\
     publish_every: 3
     input_timeout: 1.0
     max_catch_up_frames: 5
+    diagnostics_period: 1.0
+    failsafe_inputs: [0.0]
+    qos_overrides:
+      /state:
+        publisher:
+          depth: 5
     allow_unstable: false
 tank_plant:
   ros__parameters:

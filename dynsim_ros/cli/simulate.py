@@ -34,9 +34,10 @@ PLANTS = ('tank', 'two_tank', 'table', 'aircraft_pitch', 'lti')
 DEFAULTS = {'integrator': 'rk4', 'step_size': 0.01, 'input_policy': 'exact',
             'allow_unstable': False, 'duration': 10.0}
 
-#: Node parameters a params file may hold that mean nothing offline.
+#: Node parameters a params file may hold that mean nothing offline (and
+#: ``qos_overrides.*``); they are accepted and ignored.
 IGNORED = ('publish_every', 'input_timeout', 'failsafe_inputs', 'max_catch_up_frames',
-           'use_sim_time')
+           'diagnostics_period', 'use_sim_time')
 
 
 def _settings():
@@ -123,8 +124,9 @@ def resolve(args):
         settings[name] = spec.validate(value)
     settings['duration'] = DURATION.validate(
         DURATION.default if args.duration is None else args.duration)
-    for name in IGNORED:
-        values.pop(name, None)
+    for name in list(values):
+        if name in IGNORED or name.startswith('qos_overrides.'):
+            del values[name]
     return args.plant, values, settings
 
 
