@@ -1,0 +1,70 @@
+"""
+The health verdict of a running plant, without ROS.
+
+:func:`assess` turns what a plant node knows into a level and a one-line
+message, with these thresholds (the levels are those of
+``diagnostic_msgs/msg/DiagnosticStatus``):
+
+- ``ERROR``: the plant is in its fault state (its state, outputs or
+  derivative stopped being finite, or the model failed); it stays there
+  until reset.
+- ``WARN``: an input is stale (older than ``input_timeout``, or none
+  received within ``input_timeout`` of the start) and takes its failsafe
+  value; or the plant slipped (fell more than ``max_catch_up_frames``
+  behind and dropped frames) in the last monitoring window; or the clock
+  went backwards in it; or, while running for the whole window, the
+  real-time factor was off 1 by more than ``RTF_TOLERANCE``.
+- ``OK`` otherwise: running, paused or waiting for the clock; physical
+  notes of the model (a tank empty or at its rim) are added to the
+  message but do not raise the level.
+"""
+
+#: Levels, as in diagnostic_msgs/msg/DiagnosticStatus.
+OK, WARN, ERROR = 0, 1, 2
+
+#: Largest accepted deviation of the real-time factor from 1 (5 %).
+RTF_TOLERANCE = 0.05
+
+#: The plant's modes as reported.
+RUNNING, PAUSED, WAITING, FAULT = 'running', 'paused', 'waiting for clock', 'fault'
+
+
+def assess(mode, fault=None, stale=(), window=None, window_running=False, notes=()):
+    """
+    Return ``(level, message)`` for a plant.
+
+    Parameters
+    ----------
+    mode : str
+        ``RUNNING``, ``PAUSED``, ``WAITING`` or ``FAULT``.
+    fault : str, optional
+        Why the plant is in its fault state.
+    stale : sequence of str
+        One description per stale input.
+    window : dynsim_ros.timing_stats.Window, optional
+        The last monitoring window.
+    window_running : bool
+        Whether the plant ran for the whole window (the real-time factor is
+        judged only then).
+    notes : sequence of str
+        The model's physical notes (``Model.health``).
+
+    """
+    if fault is not None or mode == FAULT:
+        return ERROR, f'fault: {fault or "unknown"}; call reset'
+    reasons = list(stale)
+    if window is not None:
+        if window.slips:
+            reasons.append(f'slipped {window.slips} time(s) in the last window '
+                           '(fell behind by more than max_catch_up_frames)')
+        if window.backward_jumps:
+            reasons.append(f'clock went backwards {window.backward_jumps} time(s) '
+                           'in the last window')
+        rtf = window.real_time_factor
+        if (window_running and mode == RUNNING and rtf is not None
+                and abs(rtf - 1.0) > RTF_TOLERANCE):
+            reasons.append(f'real-time factor {rtf:.3f} is off 1 by more than '
+                           f'{RTF_TOLERANCE:.0%}')
+    if reasons:
+        return WARN, '; '.join(reasons)
+    return OK, '; '.join([mode, *notes])
