@@ -1,11 +1,717 @@
-"""Generic plant node (placeholder until the node lands)."""
+"""
+The plant node: one model stepped in real time on the node's clock.
+
+One generic :class:`PlantNode` serves every plant; the executables
+``tank_plant``, ``two_tank_plant``, ``table_plant``, ``aircraft_pitch_plant``
+and ``lti_plant`` start it with the default node name ``tank``,
+``two_tank``, ``table``, ``aircraft_pitch`` or ``lti``, so a parameters file
+keyed by that name works with ``--ros-args --params-file FILE``.  rcl
+applies a bare key such as ``tank:`` only to a node in the root namespace;
+so that the same file serves ``-r __ns:=/cell1``, the node also applies the
+block of a bare key equal to its name, for every parameter rcl did not set
+itself (from a fully qualified or wildcard key, or ``-p``).
+
+Node parameters
+---------------
+The model's own parameters (``MODELS[plant].parameters``, same names,
+ranges and units; ``initial_*`` changes apply at the next reset), plus:
+
+- ``integrator`` (``rk4``): the fixed-step method.  ``rk4`` with ``hold``
+  is the default because a digital controller's output is a held signal:
+  the input really is constant between samples, so the frame-start sample
+  is the exact input for every stage and the method keeps its 4th order.
+- ``step_size`` [s] (0.01, read-only): the frame period, both simulated
+  step and timer period (100 Hz suits the plants' time constants of 0.1 s
+  and more); clock stamps use it rounded to whole nanoseconds.
+- ``input_policy`` (``hold``): how stage inputs are made from the samples
+  (see :mod:`dynsim_ros.policies`).
+- ``publish_every`` [frames] (1): publish frames 0, k, 2k, ... only.
+- ``input_timeout`` [s] (0 = never stale): an input older than this takes
+  its failsafe value.
+- ``failsafe_inputs`` (empty = zeros): one value per input, used when an
+  input is stale or before its first sample; each within the input's range.
+- ``max_catch_up_frames`` (10): most frames one late wake-up runs in real
+  time before the plant slips (10 frames = 0.1 s at the default step: a
+  hiccup is absorbed, a long stall does not cause a long burst).
+- ``allow_unstable`` (false): with false a step size that is unstable for
+  the integrator on the plant (:mod:`dynsim_ros.integrators.stability`)
+  refuses to start, and such a change is rejected.
+- ``diagnostics_period`` [s] (1.0, read-only): wall-clock period of the
+  diagnostics.
+
+An invalid value at start is one ``error:`` line naming the parameter, the
+value and what is allowed (exit status 2); at run time it is rejected with
+that reason and the old value stays in force.  A valid change of a model
+parameter, the integrator or the input policy applies from the next step
+computed (the frame computed ahead, see below, keeps the old one), keeping
+the state and the time; the state, input and output names cannot change at
+run time (they fix the topics).
+
+Topics and services (relative names, so ``-r __ns:=/cell1`` gives an
+independent instance; QoS: reliable, volatile, keep last 10)
+---------------------------------------------------------------------------
+- subscribes one ``std_msgs/msg/Float64`` per input, named after it;
+- publishes one ``std_msgs/msg/Float64`` per state and output name (their
+  union; a name that is both publishes the output ``g(t, x, u)``);
+- publishes ``state`` (``sensor_msgs/msg/JointState``): ``header.stamp`` the
+  frame's simulated time on the node clock, ``name`` the state names,
+  ``position`` the state values and ``velocity`` the state derivatives
+  ``f(t, x, u)``.  JointState is the standard message for named vectors
+  with a stamp that every ROS tool can plot; position/velocity are read as
+  "value" and "rate of change" of each state;
+- publishes ``/diagnostics`` (``diagnostic_msgs/msg/DiagnosticArray``,
+  absolute) every ``diagnostics_period`` of wall time;
+- services ``reset`` (``std_srvs/srv/Trigger``): back to the initial state,
+  integrator and input-policy history cleared, fault cleared, time
+  re-anchored at the current clock reading; the latest input samples stay
+  in force.  ``pause`` (``std_srvs/srv/SetBool``): true freezes the
+  simulated time (nothing runs, nothing counts as late), false resumes
+  with the next frame due at once and no catch-up burst.
+
+Real-time behaviour
+-------------------
+Frame ``n`` (model time ``n h`` from 0, as offline) is stamped and due at
+``anchor + n h`` on the node clock (:mod:`dynsim_ros.scheduling`).  A timer
+with period ``h`` wakes the node; it runs every frame due by ``clock.now()``
+(catch-up), at most ``max_catch_up_frames``, beyond which it slips (the
+anchor moves forward, counted).  The anchor is the first clock reading,
+again after reset, resume and a backward clock jump (counted), and the
+timer is re-phased to it.  At frame ``n`` the node publishes ``x_n`` with
+the outputs and derivative for the input sample in force at ``t_n``, then
+computes ``x_{n+1}`` at once when all its samples are in (``hold``,
+extrapolation, ``delay`` need only the sample at ``t_n``), so the next
+frame's result is ready before it is due.  With ``subframe`` the step needs
+samples at ``t_n + c h``; the node keeps the samples it receives with their
+arrival times, so the sample "at" ``t_n + c h`` is the one that had arrived
+by then, and it finishes the step when the next frame is due.  Either way
+the numbers equal :func:`dynsim_ros.offline.run` for an input that changes
+at frame boundaries.
+
+With ``use_sim_time`` the node follows ``/clock``: every clock message runs
+exactly the frames it makes due (no slips), and nothing runs while the
+clock stands still.  A clock reading of 0 means no clock yet.
+
+Inputs and faults
+-----------------
+A NaN, infinite or out-of-range sample (``model.input_range``) is ignored,
+counted and warned about (throttled); the previous sample stays.  An input
+with no sample yet, or older than ``input_timeout``, takes its failsafe
+value; it counts as stale (WARN) once ``input_timeout`` has passed without
+any sample, and a fresh sample ends that.  A state, output or derivative
+that is not finite (or a model error) puts the node in its fault state:
+logged once, diagnostics ERROR, no more state or output messages, until
+``reset``.
+
+Diagnostics (one status ``<node fqn>: plant``, hardware_id the node name)
+------------------------------------------------------------------------
+Keys: ``plant``, ``mode`` (running, paused, waiting for clock, fault),
+``simulated_time`` [s], ``integrator``, ``input_policy``, ``step_size`` [s],
+``max_stable_step`` [s], ``stability_margin`` (max_stable_step / step_size),
+``frames_run``, ``late_callbacks`` (wake-ups more than half a frame late),
+``catch_up_frames``, ``slips``, ``slipped_frames``, ``clock_jumps_back``,
+``lateness_p50``, ``lateness_p99``, ``lateness_max`` [s] (last 1000
+wake-ups), ``compute_mean``, ``compute_max`` [s] per frame (last 1000),
+``real_time_factor`` (simulated seconds per clock second over the last
+window), ``input_age.<input>`` [s] (``n/a`` before the first sample),
+``input_stale.<input>``, ``input_rejected.<input>``, ``model_health``,
+``fault``.  Levels and thresholds: :mod:`dynsim_ros.plant_health`
+(ERROR: fault state; WARN: a stale input, a slip or backward clock jump in
+the last window, real-time factor off 1 by more than 5 %).
+
+Ctrl-C or SIGTERM end the node with status 0.
+"""
+
 import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from dynsim_ros.input_stream import InputStream
+from dynsim_ros.integrators import INTEGRATORS, make_integrator
+from dynsim_ros.integrators.stability import check_step
+from dynsim_ros.models import MODELS
+from dynsim_ros.nodes.common import ParameterBinding, run_node, StartupError
+from dynsim_ros.nodes.plant_diagnostics import diagnostic_array
+from dynsim_ros.paramfile import ParamFileError, read_blocks
+from dynsim_ros.params import Param, ParameterError
+from dynsim_ros.plant_health import assess, FAULT, PAUSED, RUNNING, WAITING
+from dynsim_ros.policies import make_policy, STREAM_POLICIES
+from dynsim_ros.scheduling import FrameScheduler
+from dynsim_ros.simulation import Simulation
+from dynsim_ros.timing_stats import TimingStats
+import numpy as np
+from rclpy.clock import Clock, ClockType, JumpThreshold
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.time import Time
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from std_srvs.srv import SetBool, Trigger
+
+#: Parameters of the node itself (the model's come first).
+NODE_PARAMETERS = (
+    Param('integrator', 'rk4', 'fixed-step integration method', kind='str',
+          choices=tuple(INTEGRATORS)),
+    Param('step_size', 0.01, 'frame period: the simulated step and the timer period',
+          unit='s', minimum=1e-4, maximum=3600.0, read_only=True),
+    Param('input_policy', 'hold', 'how the integrator stages get their inputs from the '
+          'samples', kind='str', choices=tuple(STREAM_POLICIES)),
+    Param('publish_every', 1, 'publish every k-th frame', kind='int', minimum=1,
+          maximum=1_000_000),
+    Param('input_timeout', 0.0, 'an input older than this takes its failsafe value '
+          '(0 = never stale)', unit='s', minimum=0.0),
+    Param('failsafe_inputs', (), 'value of each input when stale or before its first '
+          'sample, one per input (empty = zeros)', kind='float_list'),
+    Param('max_catch_up_frames', 10, 'most frames one late wake-up runs before the plant '
+          'slips (real time)', kind='int', minimum=1, maximum=100_000),
+    Param('allow_unstable', False, 'run even when the step size is unstable for the '
+          'integrator on this plant', kind='bool'),
+    Param('diagnostics_period', 1.0, 'wall-clock period of the diagnostics', unit='s',
+          minimum=0.05, maximum=60.0, read_only=True),
+)
+
+#: Topic names a state, input or output may not have (the node's own topics).
+RESERVED_NAMES = ('state', 'diagnostics', 'clock', 'rosout', 'parameter_events')
+
+#: Shortest interval between two repeated warnings of one kind [s].
+WARN_PERIOD = 5.0
 
 
-def _todo():
-    """Report that the node is not built yet."""
-    print('not implemented yet', file=sys.stderr)
-    return 2
+class Config:
+    """
+    A checked combination of model, integrator, policy and stability report.
+
+    Attributes
+    ----------
+    model, integrator, policy, report
+        The candidate objects (``report`` from ``check_step``).
+
+    """
+
+    def __init__(self, model, integrator, policy, report):
+        self.model = model
+        self.integrator = integrator
+        self.policy = policy
+        self.report = report
 
 
-main_tank = main_two_tank = main_table = main_aircraft_pitch = main_lti = _todo
+def _names(model):
+    """Return the model's ``(state, input, output)`` names."""
+    return tuple(model.state_names), tuple(model.input_names), tuple(model.output_names)
+
+
+def _param_files(args):
+    """Return the ``--params-file`` paths in ROS command-line arguments."""
+    paths, ros = [], False
+    args = list(args or ())
+    for i, arg in enumerate(args):
+        if arg == '--ros-args':
+            ros = True
+        elif arg == '--':
+            ros = False
+        elif ros and arg == '--params-file' and i + 1 < len(args):
+            paths.append(args[i + 1])
+    return paths
+
+
+class PlantNode(Node):
+    """
+    Step one plant model in real time and publish its states and outputs.
+
+    Parameters
+    ----------
+    plant : str
+        A name of :data:`dynsim_ros.models.MODELS`.
+    node_name : str, optional
+        Default: ``plant``.
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``namespace``, ``context``,
+        ``parameter_overrides``, ``cli_args``, ...).
+
+    Raises
+    ------
+    dynsim_ros.nodes.common.StartupError
+        For a parameter value that is not allowed or an unknown parameter.
+
+    """
+
+    def __init__(self, plant, node_name=None, **kwargs):
+        if plant not in MODELS:
+            raise StartupError(f"unknown plant '{plant}'; valid plants: {', '.join(MODELS)}")
+        super().__init__(node_name or plant, **kwargs)
+        self._plant = plant
+        self._cls = MODELS[plant]
+        self._sim = None
+        specs = tuple(self._cls.parameters) + NODE_PARAMETERS
+        self._apply_bare_key_files(kwargs.get('cli_args'),
+                                   kwargs.get('use_global_arguments', True))
+        self._params = ParameterBinding(self, specs, check=self._check,
+                                        on_change=self._on_change)
+        self._refuse_unknown_overrides(specs)
+        values = self._params.values
+        config = self._build(values)
+        self._report = config.report
+        self._h = float(values['step_size'])
+        self._h_ns = round(self._h * 1e9)
+        self._sim = Simulation(config.model, config.integrator, config.policy, self._h)
+        self._states, self._input_names, self._outputs = _names(config.model)
+        self._topics = tuple(dict.fromkeys(self._states + self._outputs))
+        self._scheduler = FrameScheduler(self._h_ns, values['max_catch_up_frames'])
+        self._stats = TimingStats(self._h)
+        self._inputs = InputStream(
+            self._input_names, [config.model.input_range(n) for n in self._input_names],
+            values['failsafe_inputs'], round(values['input_timeout'] * 1e9))
+        self._fault = None
+        self._window_running = False
+        self._stale = set()
+
+        self._state_pub = self.create_publisher(JointState, 'state', 10)
+        self._value_pubs = {name: self.create_publisher(Float64, name, 10)
+                            for name in self._topics}
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._subs = [self.create_subscription(
+            Float64, name, lambda msg, name=name: self._on_input(name, msg), 10)
+            for name in self._input_names]
+        self._reset_srv = self.create_service(Trigger, 'reset', self._on_reset)
+        self._pause_srv = self.create_service(SetBool, 'pause', self._on_pause)
+
+        self._timer = self.create_timer(self._h, self._tick)
+        self._timer.timer_period_ns = self._h_ns
+        self._diag_timer = self.create_timer(
+            values['diagnostics_period'], self._publish_diagnostics,
+            clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # A simulated clock wakes the node on every /clock message: a guard
+        # condition triggered by the clock's jump callback runs the frames
+        # in the executor, so each clock step runs exactly its frames.
+        self._wake = self.create_guard_condition(self._tick)
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(min_forward=Duration(nanoseconds=1),
+                          min_backward=Duration(nanoseconds=-1), on_clock_change=True),
+            post_callback=lambda jump: self._wake.trigger())
+        self._log_start()
+
+    # ----------------------------------------------------------------- set-up
+
+    def _apply_bare_key_files(self, cli_args, use_global):
+        """Add the parameters of params-file blocks keyed by this node's bare name."""
+        if self.get_namespace() == '/':
+            return  # rcl applies bare keys itself
+        args = list(cli_args or ())
+        if use_global:
+            args = list(sys.argv[1:]) + args
+        overrides = self._parameter_overrides
+        extra = {}
+        for path in _param_files(args):
+            try:
+                blocks = read_blocks(path)
+            except ParamFileError:
+                continue  # rcl has already refused an unreadable file
+            for key, params in blocks:
+                if key == self.get_name():
+                    extra.update(params)
+        for name, value in extra.items():
+            if name not in overrides:
+                try:
+                    overrides[name] = Parameter(name, value=list(value)
+                                                if isinstance(value, tuple) else value)
+                except TypeError:
+                    raise StartupError(str(ParameterError(
+                        name, value, 'a number, string, boolean or list of them'))) from None
+
+    def _refuse_unknown_overrides(self, specs):
+        """Raise StartupError for a parameter given at start that this node does not have."""
+        known = {s.name for s in specs}
+        for name, param in self._parameter_overrides.items():
+            if self.has_parameter(name) or name.startswith('qos_overrides.'):
+                continue
+            raise StartupError(str(ParameterError(
+                name, param.value, f'unknown parameter of the {self._plant} plant node; '
+                f"known: {', '.join(sorted(known))}")))
+
+    def _log_start(self):
+        """Log what runs, and warn about an allowed unstable step."""
+        r = self._report
+        self.get_logger().info(
+            f"{self._plant} plant: integrator {self._params['integrator']}, input policy "
+            f"{self._params['input_policy']}, step {self._h:g} s, stability margin "
+            f'{r.margin:.3g}; inputs {", ".join(self._input_names)}; publishing '
+            f'{", ".join(self._topics)} and state')
+        if not r.stable:
+            self.get_logger().warn(f'{r.message} (running anyway: allow_unstable is true)')
+
+    # ------------------------------------------------------------- parameters
+
+    def _build(self, values):
+        """
+        Return the :class:`Config` the parameter ``values`` describe.
+
+        Raises
+        ------
+        ValueError
+            For a combination that cannot run (a ParameterError, IntegratorError,
+            PolicyError or StabilityError, whose message says why).
+
+        """
+        model = self._cls(**{p.name: values[p.name] for p in self._cls.parameters})
+        states, inputs, outputs = _names(model)
+        for key, names in (('state_names', states), ('input_names', inputs),
+                           ('output_names', outputs)):
+            for name in names:
+                if name in RESERVED_NAMES:
+                    raise ParameterError(key, list(names), 'names that are not topics of '
+                                         f'the node itself ({", ".join(RESERVED_NAMES)})')
+        if self._sim is not None and (states, inputs, outputs) != (
+                self._states, self._input_names, self._outputs):
+            raise ParameterError('names', [list(states), list(inputs), list(outputs)],
+                                 'the same state, input and output names as at start '
+                                 '(they fix the topics); restart the node to change them')
+        failsafe = values['failsafe_inputs']
+        if failsafe and len(failsafe) != len(inputs):
+            raise ParameterError('failsafe_inputs', list(failsafe),
+                                 f'one value per input ({", ".join(inputs)}), or empty')
+        for name, value in zip(inputs, failsafe):
+            low, high = model.input_range(name)
+            if not low <= value <= high:
+                raise ParameterError('failsafe_inputs', list(failsafe),
+                                     f"values within each input's range ({name}: "
+                                     f'[{low:g}, {high:g}])')
+        integrator = make_integrator(values['integrator'])
+        integrator.check(model)
+        policy = make_policy(values['input_policy'])
+        policy.check(integrator)
+        with np.errstate(all='ignore'):
+            report = check_step(model, integrator, values['step_size'],
+                                allow_unstable=values['allow_unstable'])
+        return Config(model, integrator, policy, report)
+
+    def _check(self, values):
+        """Raise ValueError for parameter values that cannot run (the binding's check)."""
+        self._build(values)
+
+    def _on_change(self, changed):
+        """Apply an accepted run-time change from the next step computed on."""
+        values = self._params.values
+        config = self._build(values)
+        sim = self._sim
+        model_names = {p.name for p in self._cls.parameters}
+        if model_names & set(changed):
+            sim.model = config.model
+            sim.integrator.reset()
+        if 'integrator' in changed:
+            sim.integrator = config.integrator
+        if 'input_policy' in changed:
+            sim.policy = config.policy
+        self._report = config.report
+        self._scheduler.max_catch_up = values['max_catch_up_frames']
+        self._inputs.timeout = round(values['input_timeout'] * 1e9)
+        self._inputs.failsafe = values['failsafe_inputs']
+        self.get_logger().info('parameters changed: ' + ', '.join(
+            f'{k} = {list(v) if isinstance(v, tuple) else v!r}' for k, v in changed.items()))
+        if not config.report.stable:
+            self.get_logger().warn(f'{config.report.message} (running anyway: '
+                                   'allow_unstable is true)')
+
+    # ------------------------------------------------------------------ inputs
+
+    def _now(self):
+        """Return the node clock's reading [ns]."""
+        return self.get_clock().now().nanoseconds
+
+    def _on_input(self, name, msg):
+        """Input subscription: keep a valid sample, ignore and count a bad one."""
+        reason = self._inputs.offer(name, msg.data, self._now())
+        if reason is not None:
+            self.get_logger().warn(
+                f"input '{name}' sample {reason}; ignored, the previous sample stays "
+                f'({self._inputs.rejected[name]} rejected so far)',
+                throttle_duration_sec=WARN_PERIOD)
+
+    def input_sample(self, name):
+        """Return ``(value, arrival time [ns])`` of the latest accepted sample, or None."""
+        return self._inputs.latest(name)
+
+    @property
+    def inputs(self):
+        """Return the node's :class:`dynsim_ros.input_stream.InputStream` (read it only)."""
+        return self._inputs
+
+    @property
+    def input_names(self):
+        """Return the input names (the input topics)."""
+        return self._input_names
+
+    @property
+    def state_names(self):
+        """Return the state names."""
+        return self._states
+
+    @property
+    def output_names(self):
+        """Return the output names."""
+        return self._outputs
+
+    @property
+    def value_topics(self):
+        """Return the names of the Float64 state and output topics."""
+        return self._topics
+
+    @property
+    def simulation(self):
+        """Return the node's :class:`dynsim_ros.simulation.Simulation` (read it only)."""
+        return self._sim
+
+    # ------------------------------------------------------------------ frames
+
+    @property
+    def frame(self):
+        """Return the index of the next frame to publish."""
+        return self._scheduler.next_frame
+
+    def _sim_time(self):
+        """Return whether the node follows a simulated clock."""
+        return self.get_clock().ros_time_is_active
+
+    def _tick(self):
+        """Timer / clock wake-up: run every frame due now."""
+        sched = self._scheduler
+        if sched.paused:
+            return
+        now = self._now()
+        if not sched.started:
+            if self._sim_time() and now == 0:
+                return  # no /clock yet
+            self._anchor(now, first=True)
+        due = sched.due(now, slip=not self._sim_time())
+        if due.backward:
+            self._inputs.clock_reset(now)
+            self._timer.reset()
+            self.get_logger().warn('the clock went backwards; frames re-anchored at '
+                                   f'{now * 1e-9:.9f} s', throttle_duration_sec=WARN_PERIOD)
+        if due.dropped:
+            self.get_logger().warn(
+                f'fell {due.dropped + due.count} frames behind, more than max_catch_up_frames '
+                f'({sched.max_catch_up}); slipped {due.dropped} frames',
+                throttle_duration_sec=WARN_PERIOD)
+        self._stats.record_due(due)
+        for n in due.frames:
+            self._run_frame(n)
+        if self._fault is None and self._sim.n < sched.next_frame:
+            ready = sched.stamp(self._sim.n) + round(max(self._sim.sample_times(), default=0.0)
+                                                     * self._h_ns)
+            if ready <= now:
+                self._advance()
+        if self._fault is None:
+            self._inputs.prune(sched.stamp(self._sim.n))
+
+    def _anchor(self, now, first=False):
+        """Anchor the next frame at ``now`` and re-phase the timer to it."""
+        self._scheduler.start(now)
+        self._timer.reset()
+        if first:
+            self._inputs.start(now)
+        self._stats.restart_window()
+        self._window_running = False
+
+    def _advance(self):
+        """Compute the next frame from the samples in force at its sample times."""
+        sim = self._sim
+        t0 = self._scheduler.stamp(sim.n)
+        h_ns = self._h_ns
+        start = time.perf_counter()
+        try:
+            with np.errstate(all='ignore'):
+                sim.advance(lambda c: self._inputs.sample(t0 + round(c * h_ns)))
+        except (ArithmeticError, ValueError) as err:
+            self._set_fault(f'the model failed at t = {sim.t:.6g} s: {err}')
+            return
+        self._stats.record_frame(time.perf_counter() - start)
+        if not np.all(np.isfinite(sim.x)):
+            self._set_fault(f'the state is not finite at t = {sim.t:.6g} s (frame {sim.n}): '
+                            + self._format(self._states, sim.x))
+
+    def _run_frame(self, n):
+        """Publish frame ``n`` (computing it first if it is not yet)."""
+        sim = self._sim
+        while self._fault is None and sim.n < n:
+            self._advance()
+        if self._fault is not None or n % self._params['publish_every']:
+            return
+        u = self._inputs.sample(self._scheduler.stamp(n))
+        with np.errstate(all='ignore'):
+            try:
+                y = sim.outputs(u)
+                dx = sim.derivative(u)
+            except (ArithmeticError, ValueError) as err:
+                self._set_fault(f'the model failed at t = {sim.t:.6g} s: {err}')
+                return
+        if not (np.all(np.isfinite(y)) and np.all(np.isfinite(dx))):
+            self._set_fault(f'the outputs or derivative are not finite at t = {sim.t:.6g} s '
+                            f'(frame {n}): ' + self._format(self._outputs, y) + '; '
+                            + self._format(self._states, dx))
+            return
+        stamp = Time(nanoseconds=self._scheduler.stamp(n)).to_msg()
+        msg = JointState()
+        msg.header.stamp = stamp
+        msg.name = list(self._states)
+        msg.position = [float(v) for v in sim.x]
+        msg.velocity = [float(v) for v in dx]
+        self._state_pub.publish(msg)
+        values = dict(zip(self._states, sim.x))
+        values.update(zip(self._outputs, y))
+        for name in self._topics:
+            self._value_pubs[name].publish(Float64(data=float(values[name])))
+
+    @staticmethod
+    def _format(names, values):
+        """Return ``name = value`` pairs as text."""
+        return ', '.join(f'{k} = {float(v):g}' for k, v in zip(names, values))
+
+    def _set_fault(self, reason):
+        """Enter the fault state (logged once)."""
+        if self._fault is None:
+            self._fault = reason
+            self.get_logger().error(f'fault: {reason}; publishing stopped until reset')
+
+    # ---------------------------------------------------------------- services
+
+    def _on_reset(self, request, response):
+        """Reset service: initial state, histories cleared, time re-anchored."""
+        self._sim.reset()
+        self._fault = None
+        self._scheduler.restart(0)
+        self._stats.restart_window()
+        self._window_running = False
+        response.success = True
+        response.message = f'{self._plant} reset to its initial state'
+        if not self._scheduler.paused:
+            self._tick()
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_pause(self, request, response):
+        """Pause service: true freezes the simulated time, false resumes without catch-up."""
+        sched = self._scheduler
+        response.success = True
+        if request.data:
+            response.message = 'already paused' if sched.paused else 'paused'
+            sched.pause()
+        else:
+            response.message = 'resumed' if sched.paused else 'already running'
+            if sched.paused:
+                sched.paused = False
+                if sched.started:
+                    self._anchor(self._now())
+                self._tick()
+        self._stats.restart_window()
+        self._window_running = False
+        self.get_logger().info(f'{response.message} at simulated t = {self._sim.t:.6g} s')
+        return response
+
+    # ------------------------------------------------------------- diagnostics
+
+    def _mode(self):
+        """Return the plant's mode."""
+        if self._fault is not None:
+            return FAULT
+        if self._scheduler.paused:
+            return PAUSED
+        if not self._scheduler.started:
+            return WAITING
+        return RUNNING
+
+    def health(self):
+        """
+        Return ``(level, message, values)``: the current diagnostics, ROS-free.
+
+        Closes the monitoring window (as a diagnostics message does).
+        """
+        now = self._now()
+        sched, stats, inputs = self._scheduler, self._stats, self._inputs
+        mode = self._mode()
+        position = sched.progress(now) * self._h
+        window = stats.close_window(now * 1e-9, position)
+        window_running = self._window_running
+        self._window_running = mode == RUNNING
+        stale, failsafe = [], inputs.failsafe
+        stale_names = {name for name in self._input_names if inputs.stale(name, now)}
+        for i, name in enumerate(self._input_names):
+            if name in stale_names:
+                age = inputs.age(name, now)
+                stale.append(f"input '{name}' stale: " + (
+                    'no sample yet' if age is None else f'last sample {age:.3g} s ago')
+                    + f" (input_timeout {self._params['input_timeout']:g} s), using its "
+                    f'failsafe value {failsafe[i]:g}')
+        for name in sorted(stale_names - self._stale):
+            self.get_logger().warn(f"input '{name}' is stale; using its failsafe value")
+        for name in sorted(self._stale - stale_names):
+            self.get_logger().info(f"input '{name}' is fresh again")
+        self._stale = stale_names
+        with np.errstate(all='ignore'):
+            notes = [] if self._fault else list(self._sim.model.health(self._sim.x))
+        level, message = assess(mode, self._fault, stale, window, window_running, notes)
+        lateness = stats.lateness() or (None, None, None)
+        compute = stats.compute() or (None, None)
+        r = self._report
+        values = [
+            ('plant', self._plant), ('mode', mode),
+            ('simulated_time', max(sched.next_frame - 1, 0) * self._h),
+            ('integrator', self._params['integrator']),
+            ('input_policy', self._params['input_policy']),
+            ('step_size', self._h), ('max_stable_step', float(r.max_step)),
+            ('stability_margin', float(r.margin)),
+            ('frames_run', stats.frames), ('late_callbacks', stats.late_callbacks),
+            ('catch_up_frames', stats.catch_up_frames), ('slips', stats.slips),
+            ('slipped_frames', stats.dropped_frames),
+            ('clock_jumps_back', stats.backward_jumps),
+            ('lateness_p50', lateness[0]), ('lateness_p99', lateness[1]),
+            ('lateness_max', lateness[2]),
+            ('compute_mean', compute[0]), ('compute_max', compute[1]),
+            ('real_time_factor', window.real_time_factor),
+        ]
+        for name in self._input_names:
+            values += [(f'input_age.{name}', inputs.age(name, now)),
+                       (f'input_stale.{name}', inputs.stale(name, now)),
+                       (f'input_rejected.{name}', inputs.rejected[name])]
+        values += [('model_health', '; '.join(notes) or 'ok'), ('fault', self._fault or '')]
+        return level, message, values
+
+    def _publish_diagnostics(self):
+        """Diagnostics timer: publish the health as a DiagnosticArray."""
+        level, message, values = self.health()
+        self._diag_pub.publish(diagnostic_array(
+            self.get_clock().now().to_msg(), f'{self.get_fully_qualified_name()}: plant',
+            self.get_name(), level, message, values))
+
+
+def _main(plant, args=None):
+    """Run the plant node ``plant`` until Ctrl-C or SIGTERM; return the exit status."""
+    return run_node(lambda: PlantNode(plant), args)
+
+
+def main_tank(args=None):
+    """Run the ``tank`` plant node."""
+    return _main('tank', args)
+
+
+def main_two_tank(args=None):
+    """Run the ``two_tank`` plant node."""
+    return _main('two_tank', args)
+
+
+def main_table(args=None):
+    """Run the ``table`` plant node."""
+    return _main('table', args)
+
+
+def main_aircraft_pitch(args=None):
+    """Run the ``aircraft_pitch`` plant node."""
+    return _main('aircraft_pitch', args)
+
+
+def main_lti(args=None):
+    """Run the ``lti`` plant node."""
+    return _main('lti', args)
+
+
+__all__ = ['PlantNode', 'main_tank', 'main_two_tank', 'main_table', 'main_aircraft_pitch',
+           'main_lti', 'NODE_PARAMETERS']
