@@ -20,7 +20,8 @@ Anti-windup (``anti_windup``), active only while the command is clamped and
 ``ki`` is non-zero:
 
 * ``back_calculation`` (default): the integrator is pulled towards the
-  limit, ``Tt I' = ... + (u - v)`` with tracking time constant ``Tt`` =
+  limit, ``I' = ki e + (u - v) / Tt`` with v = P + I + D the unclamped and
+  u the clamped command and tracking time constant ``Tt`` =
   ``tracking_time_constant``; the tracking term is taken implicitly
   (backward Euler as well), ``I[n] (1 + T/Tt) = I[n-1] + ki T e + (T/Tt)
   (u_lim - P - D)``, which is stable for every ``Tt``.  ``Tt = 0`` (the
