@@ -91,12 +91,11 @@ class InputStream:
         elif not low <= value <= high:
             reason = f'{value!r} is outside the allowed range [{low:g}, {high:g}]'
         else:
-            times = self._times[i]
             now = int(now)
-            if times and now < times[-1]:
+            if any(t and now < t[-1] for t in self._times):
                 # Arrived "before" a kept sample: the clock went back.
                 self.clock_reset(now)
-            times.append(now)
+            self._times[i].append(now)
             self._values[i].append(float(value))
             self.accepted[name] += 1
             return None
