@@ -98,7 +98,10 @@ class ParameterBinding:
             try:
                 param = node.declare_parameter(spec.name, _to_ros(spec.default), descriptor(spec))
             except InvalidParameterValueException:
-                raise StartupError(self._rejection) from None
+                # rclpy checks a descriptor's range before any callback runs.
+                value = getattr(node, '_parameter_overrides', {}).get(spec.name)
+                raise StartupError(self._rejection or str(ParameterError(
+                    spec.name, getattr(value, 'value', value), spec.allowed()))) from None
             self.values[spec.name] = self._coerce(spec, param.value)
         self._declaring = False
         if check is not None:
@@ -188,6 +191,11 @@ def run_node(factory, args=None):
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # SIGINT/SIGTERM shut the context down while the executor was
+        # building its wait set (rclpy raises RCLError then): a clean stop.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
