@@ -241,9 +241,10 @@ def test_sigterm_exits_cleanly(ros):
             rclpy.spin_once(node, timeout_sec=0.05)
         assert got and got[0] == 1.25
         proc.send_signal(signal.SIGTERM)
-        assert proc.wait(timeout=10) == 0
+        _, err = proc.communicate(timeout=10)
+        assert proc.returncode == 0, err
     finally:
         if proc.poll() is None:
             proc.kill()
-        proc.communicate()
+            proc.communicate()
         node.destroy_node()

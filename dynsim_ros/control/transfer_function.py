@@ -31,7 +31,6 @@ import warnings
 from dynsim_ros.control.base import COMMON_PARAMETERS, Controller
 from dynsim_ros.params import Param, ParameterError
 import numpy as np
-from scipy.signal import BadCoefficients, cont2discrete
 
 METHODS = ('tustin', 'zoh', 'backward_euler', 'discrete')
 _SCIPY_METHOD = {'tustin': 'bilinear', 'zoh': 'zoh', 'backward_euler': 'backward_diff'}
@@ -82,6 +81,8 @@ def discretize(numerator, denominator, sample_time, method):
             '(the transfer function must be proper)')
     if len(den) == 1:
         return np.array([num[0] / den[0]]), np.array([1.0])
+    # scipy.signal takes about a second to import: only continuous forms need it.
+    from scipy.signal import BadCoefficients, cont2discrete
     with warnings.catch_warnings():
         # A ZOH numerator's leading coefficient is often (nearly) zero: harmless here.
         warnings.simplefilter('ignore', BadCoefficients)
