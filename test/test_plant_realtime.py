@@ -1,0 +1,172 @@
+"""
+The plant in real time: 100 Hz frames locked to the clock, slips, pause without burst.
+
+``tank_plant`` runs as a subprocess on the system clock.  The bounds are
+loose (2 %): the machine is shared and has two cores.
+"""
+
+import os
+import signal
+import subprocess
+import time
+
+from conftest import installed
+from diagnostic_msgs.msg import DiagnosticArray
+from plant_harness import stamp_ns
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+H_NS = 10_000_000
+
+
+@pytest.fixture(scope='module', autouse=True)
+def ros():
+    """Initialise rclpy for this module."""
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+class Listener:
+    """Collect the plant's states (with arrival times) and diagnostics."""
+
+    def __init__(self, ns):
+        self.node = Node('realtime_listener')
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.states, self.arrivals, self.diagnostics = [], [], []
+        self.subs = [
+            self.node.create_subscription(JointState, f'{ns}/state', self._on_state, 100),
+            self.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                          self._on_diagnostics, 10)]
+        self.pause = self.node.create_client(SetBool, f'{ns}/pause')
+        self.fqn = f'{ns}/tank'
+
+    def _on_state(self, msg):
+        """Keep a state and when it arrived."""
+        self.states.append(msg)
+        self.arrivals.append(time.time())
+
+    def _on_diagnostics(self, msg):
+        """Keep the plant's diagnostics as dicts."""
+        for status in msg.status:
+            if status.name == f'{self.fqn}: plant':
+                values = {kv.key: kv.value for kv in status.values}
+                self.diagnostics.append((status.level, status.message, values))
+
+    def spin_for(self, seconds):
+        """Spin for ``seconds`` of wall time."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.005)
+
+    def spin_until(self, condition, timeout=15.0, what='condition'):
+        """Spin until ``condition()``; fail after ``timeout`` s."""
+        deadline = time.monotonic() + timeout
+        while not condition():
+            if time.monotonic() > deadline:
+                raise AssertionError(f'timed out waiting for {what}')
+            self.executor.spin_once(timeout_sec=0.005)
+
+    def close(self):
+        """Destroy the node."""
+        self.executor.shutdown(timeout_sec=0.0)
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def plant():
+    """Start tank_plant at 100 Hz in /rt; yield ``(process, listener)``."""
+    proc = subprocess.Popen(
+        [installed('tank_plant'), '--ros-args', '-r', '__ns:=/rt', '-p', 'step_size:=0.01',
+         '-p', 'max_catch_up_frames:=10'],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    listener = Listener('/rt')
+    try:
+        listener.spin_until(lambda: len(listener.states) > 20 or proc.poll() is not None,
+                            what='the plant to run')
+        assert proc.poll() is None
+        yield proc, listener
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.communicate()
+        listener.close()
+
+
+def test_frames_locked_to_the_clock(plant):
+    """Evenly stamped, gap-free, as many frames as wall time allows, RTF 1."""
+    _, listener = plant
+    first = len(listener.states)
+    listener.spin_for(4.0)
+    states = listener.states[first:]
+    arrivals = listener.arrivals[first:]
+    stamps = [stamp_ns(m.header.stamp) for m in states]
+    gaps = sorted({b - a for a, b in zip(stamps, stamps[1:])})
+    assert gaps == [H_NS], f'stamp spacing not exactly 10 ms: {gaps[:5]} ... {gaps[-5:]}'
+    wall = arrivals[-1] - arrivals[0]
+    frames = len(states) - 1
+    assert abs(frames * 0.01 - wall) < 0.02 * wall, (frames, wall)
+    # The stamps follow the clock they are taken from (the system clock).
+    assert abs((stamps[-1] - stamps[0]) * 1e-9 - wall) < 0.02 * wall
+    assert abs(stamps[-1] * 1e-9 - arrivals[-1]) < 0.2
+    listener.spin_until(lambda: len(listener.diagnostics) >= 3, what='diagnostics')
+    level, message, values = listener.diagnostics[-1]
+    rtf = float(values['real_time_factor'])
+    assert abs(rtf - 1.0) < 0.02, (rtf, message)
+    assert values['slips'] == '0' and values['mode'] == 'running'
+    assert float(values['lateness_p50']) < 0.01
+    assert int(values['frames_run']) > 400
+
+
+def test_stall_slips_instead_of_bursting(plant):
+    """A 0.6 s stall (SIGSTOP): one slip, at most max_catch_up frames run at once."""
+    proc, listener = plant
+    listener.spin_for(0.5)
+    before = len(listener.states)
+    os.kill(proc.pid, signal.SIGSTOP)
+    time.sleep(0.6)
+    os.kill(proc.pid, signal.SIGCONT)
+    listener.spin_for(1.5)
+    stamps = [stamp_ns(m.header.stamp) for m in listener.states[before - 1:]]
+    gaps = [b - a for a, b in zip(stamps, stamps[1:])]
+    jumps = [g for g in gaps if g != H_NS]
+    assert len(jumps) == 1, jumps
+    # The stamps jump by whole frames: the frame grid keeps its phase.
+    assert jumps[0] % H_NS == 0 and jumps[0] >= 0.4e9
+    listener.spin_until(lambda: any(v['slips'] != '0' for _, _, v in listener.diagnostics),
+                        what='the slip in diagnostics')
+    level, message, values = next(d for d in listener.diagnostics if d[2]['slips'] != '0')
+    assert int(values['slipped_frames']) * H_NS == jumps[0] - H_NS
+    assert level == b'\x01' and 'slipped' in message, message
+
+
+def test_pause_resume_without_burst(plant):
+    """Paused 0.7 s: no frames; resumed: frames at once from now, no catch-up burst."""
+    _, listener = plant
+    listener.spin_until(listener.pause.service_is_ready, what='the pause service')
+    future = listener.pause.call_async(SetBool.Request(data=True))
+    listener.spin_until(future.done, what='pause')
+    listener.spin_for(0.1)
+    paused = len(listener.states)
+    listener.spin_for(0.7)
+    assert len(listener.states) == paused
+    resumed = time.time()
+    future = listener.pause.call_async(SetBool.Request(data=False))
+    listener.spin_until(future.done, what='resume')
+    listener.spin_for(0.3)
+    stamps = [stamp_ns(m.header.stamp) for m in listener.states[paused:]]
+    assert abs(stamps[0] * 1e-9 - resumed) < 0.1
+    assert all(b - a == H_NS for a, b in zip(stamps, stamps[1:]))
+    # 0.3 s at 100 Hz is about 30 frames; a catch-up of the pause would be 100.
+    assert 20 <= len(stamps) <= 40, len(stamps)
