@@ -1,0 +1,234 @@
+"""
+The closed loop of a scenario without ROS, as fast as it can run.
+
+The same core objects as the nodes (a :class:`dynsim_ros.simulation.Simulation`
+of the plant with the node's integrator, input policy and step, a
+:class:`dynsim_ros.sensors.SensorModel`, the controller object, the same
+signal profiles) are stepped on the plant's frame grid ``t_n = n h``.  The
+sensor samples every ``sensor.sample_time``, the controller updates every
+``controller.sample_time`` and the signal node publishes every
+``signal.sample_time`` (all whole multiples of ``h``), at frame starts.
+
+Transport between the nodes (``transport``):
+
+- ``sample`` (default): one sample of delay on every hop where the online
+  loop has one, its worst case.  Online, each hop is a message that waits
+  for the next tick of its receiver: the sensor reads the plant output
+  published at the latest frame (up to one frame old), the controller the
+  latest measurement (up to one controller period old), and a plant frame
+  uses the latest command and disturbance that had arrived by its start (up
+  to one frame old).  Offline with ``sample`` the sensor at frame ``n`` reads
+  the output of frame ``n - 1``, the controller the measurement of its
+  previous tick, and frame ``n`` uses the command and disturbance made at
+  frame ``n - 1``.
+- ``none``: no delay: at frame ``n`` the sensor reads frame ``n``'s output,
+  the controller uses that measurement at once and the plant uses that
+  command in frame ``n`` (the online loop's best case).
+
+The online loop lies between the two, plus message latencies (well under a
+millisecond on one host) and jitter.  Everything starts together at
+``t = 0`` (online the nodes start one after another, but the loop is at
+rest until the step, so this changes nothing).
+
+The controller node's behaviour is kept: before the first measurement it
+commands ``failsafe_command``; a plant input sample outside the input's
+range is ignored (the previous one stays), as the plant node does.
+"""
+
+import math
+
+from dynsim_ros.control import controller_class
+from dynsim_ros.integrators import make_integrator
+from dynsim_ros.integrators.stability import check_step
+from dynsim_ros.loop.record import Series, Trace
+from dynsim_ros.metrics import peak_abs
+from dynsim_ros.models import MODELS
+from dynsim_ros.policies import make_policy
+from dynsim_ros.sensors.sensor_model import SensorModel
+from dynsim_ros.signals import Signal
+from dynsim_ros.simulation import Simulation
+import numpy as np
+
+#: Transport models of the offline loop.
+TRANSPORTS = ('sample', 'none')
+
+
+def _model_values(scenario):
+    """Return the plant block's model parameters."""
+    names = {p.name for p in MODELS[scenario.plant].parameters}
+    return {k: v for k, v in scenario.params['plant'].items() if k in names}
+
+
+def build_plant(scenario):
+    """
+    Return the scenario's plant as a :class:`Simulation`, as the plant node builds it.
+
+    Raises
+    ------
+    ValueError
+        For parameters the plant node would refuse (a bad value, an
+        integrator or policy that cannot serve, an unstable step).
+
+    """
+    model = MODELS[scenario.plant](**_model_values(scenario))
+    integrator = make_integrator(scenario.plant_setting('integrator'))
+    integrator.check(model)
+    policy = make_policy(scenario.plant_setting('input_policy'))
+    policy.check(integrator)
+    with np.errstate(all='ignore'):
+        check_step(model, integrator, scenario.step_size,
+                   allow_unstable=bool(scenario.plant_setting('allow_unstable')))
+    return Simulation(model, integrator, policy, scenario.step_size)
+
+
+def build_controller(scenario):
+    """Return the scenario's controller object (its own parameters only)."""
+    values = scenario.params['controller']
+    cls = controller_class(values.get('type', 'pid'))
+    names = {p.name for p in cls.parameters}
+    return cls(**{k: v for k, v in values.items() if k in names})
+
+
+def build_sensor(scenario):
+    """Return the scenario's :class:`SensorModel` (its own parameters only)."""
+    names = {p.name for p in SensorModel.parameters}
+    return SensorModel(**{k: v for k, v in scenario.params['sensor'].items() if k in names})
+
+
+def _failsafe(sim, scenario):
+    """Return the plant's input vector before any sample (``failsafe_inputs`` or zeros)."""
+    values = tuple(scenario.plant_setting('failsafe_inputs') or ())
+    n = len(sim.model.input_names)
+    if values and len(values) != n:
+        raise ValueError(f'failsafe_inputs {list(values)!r}: one value per input '
+                         f"({', '.join(sim.model.input_names)}), or empty")
+    return np.array(values if values else [0.0] * n, dtype=float)
+
+
+def _ratio(scenario, role):
+    """Return a node's sample time in plant frames."""
+    return max(1, round(scenario.sample_time(role) / scenario.step_size))
+
+
+def _value_of(sim, name):
+    """Return a function of the input vector giving the plant state or output ``name``."""
+    outputs = tuple(sim.model.output_names)
+    states = tuple(sim.model.state_names)
+    if name in outputs:
+        i = outputs.index(name)
+        return lambda u: float(sim.outputs(u)[i])
+    i = states.index(name)
+    return lambda u: float(sim.x[i])
+
+
+def run(scenario, transport='sample', duration=None, controller_on=True):
+    """
+    Run the scenario's loop offline and return its :class:`Trace`.
+
+    Parameters
+    ----------
+    scenario : dynsim_ros.loop.scenario.Scenario
+        The loaded scenario.
+    transport : str
+        ``sample`` or ``none`` (see the module docstring).
+    duration : float, optional
+        Seconds after the step (default: the scenario's).
+    controller_on : bool
+        With False the command input stays at its failsafe value (a passive
+        plant), for the reference of a disturbance scenario.
+
+    Raises
+    ------
+    ValueError
+        For an unknown transport or parameters the nodes would refuse.
+
+    """
+    if transport not in TRANSPORTS:
+        raise ValueError(f"unknown transport '{transport}'; use one of {', '.join(TRANSPORTS)}")
+    delayed = transport == 'sample'
+    duration = scenario.duration if duration is None else float(duration)
+    step = scenario.step
+    sim = build_plant(scenario)
+    sensor = build_sensor(scenario)
+    controller = build_controller(scenario)
+    setpoint = scenario.setpoint_signal
+    signal = Signal(scenario.params['signal']['profile']) if scenario.disturbance_input \
+        else None
+    h = scenario.step_size
+    k_sensor, k_control = _ratio(scenario, 'sensor'), _ratio(scenario, 'controller')
+    k_signal = _ratio(scenario, 'signal') if signal is not None else 1
+    # The step happens at the first controller (signal) tick at or after its time.
+    k_step = k_signal if signal is not None else k_control
+    t_step = math.ceil(step.time / (k_step * h) - 1e-9) * k_step * h
+    frames = int(math.ceil((t_step + duration) / h - 1e-9)) + 1
+    names = tuple(sim.model.input_names)
+    i_cmd = names.index(scenario.command_input)
+    i_dist = names.index(scenario.disturbance_input) if signal is not None else None
+    ranges = [sim.model.input_range(n) for n in names]
+    failsafe_command = float(scenario.params['controller'].get('failsafe_command', 0.0))
+    value = _value_of(sim, scenario.controlled_output)
+
+    latest = _failsafe(sim, scenario)       # the latest accepted sample of every input
+    measurement = None                      # the latest measurement the controller has
+    previous = None                         # the controlled output of the previous frame
+    out, sp_rec, meas_rec, cmd_rec, dist_rec = [], [], [], [], []
+
+    def accept(i, sample):
+        """Take an input sample as the plant node does: in range, else keep the old one."""
+        low, high = ranges[i]
+        if math.isfinite(sample) and low <= sample <= high:
+            latest[i] = sample
+
+    with np.errstate(all='ignore'):
+        for n in range(frames):
+            t = n * h
+            before = latest.copy()
+            # The plant publishes frame n with the inputs in force at its start.
+            y = value(before)
+            out.append((t, y))
+            if signal is not None and n % k_signal == 0:
+                d = float(signal(t))
+                dist_rec.append((t, d))
+                accept(i_dist, d)
+            fresh = None
+            if n % k_sensor == 0:
+                fresh = sensor.sample(previous if delayed and previous is not None else y)
+                if fresh is not None:
+                    meas_rec.append((t, fresh))
+            if n % k_control == 0:
+                r = float(setpoint(t))
+                sp_rec.append((t, r))
+                used = measurement if delayed or fresh is None else fresh
+                if controller_on:
+                    command = failsafe_command if used is None else \
+                        controller.update(r, used)
+                    cmd_rec.append((t, command))
+                    accept(i_cmd, command)
+            if fresh is not None:
+                measurement = fresh
+            frame_input = before if delayed else latest.copy()
+            sim.advance(lambda c, v=frame_input: v)
+            previous = y
+    note = (f"offline, transport '{transport}': " + (
+        'one sample of delay on each hop (plant->sensor, sensor->controller, '
+        'controller->plant), the online worst case' if delayed else
+        'no delay between the nodes, the online best case'))
+    return Trace(mode='offline', output=Series.of(out), setpoint=Series.of(sp_rec),
+                 measurement=Series.of(meas_rec), command=Series.of(cmd_rec),
+                 disturbance=Series.of(dist_rec) if signal is not None else None,
+                 note=note, extra={'transport': transport, 'step_time': t_step})
+
+
+def passive_peak(scenario, duration=None):
+    """
+    Return ``(peak, peak_time)`` of ``|controlled output|`` with the controller off.
+
+    The plant runs offline with its command input at the failsafe value and
+    the scenario's disturbance; the peak is taken over the judged window
+    after the step (time from the step) [units of the output, s].
+    """
+    trace = run(scenario, transport='none', duration=duration, controller_on=False)
+    t0 = trace.step_time(scenario.step)
+    window = trace.output.between(t0, t0 + (scenario.duration if duration is None
+                                            else duration))
+    return peak_abs(window.t - t0, window.v)

@@ -1,0 +1,174 @@
+"""
+The text report of a closed-loop run: metrics, verdicts and real-time health.
+
+:func:`format_report` turns a scenario, its :class:`Evaluation` and (online)
+the health summary of :mod:`dynsim_ros.loop.online` into lines for a
+terminal; :func:`format_summary` gives one line per scenario for ``loop all``.
+"""
+
+import math
+
+
+def _num(value, unit='', digits=4):
+    """Return a number with ``digits`` significant digits and a unit, or ``n/a``."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return 'n/a'
+    text = f'{value:.{digits}g}'
+    return f'{text} {unit}'.rstrip() if unit else text
+
+
+def _stats(values, unit='ms', scale=1e3):
+    """Return ``median / p95 / max`` of a list of seconds, in ``unit``."""
+    if not values:
+        return 'n/a (no samples)'
+    values = sorted(values)
+    n = len(values)
+
+    def pick(q):
+        """Return the nearest-rank ``q`` quantile."""
+        return values[min(n - 1, max(0, int(math.ceil(q * n)) - 1))]
+    return (f'{pick(0.5) * scale:.2f} / {pick(0.95) * scale:.2f} / '
+            f'{values[-1] * scale:.2f} {unit} (n = {n})')
+
+
+def metric_lines(scenario, evaluation):
+    """Return the lines of the step metrics."""
+    m = evaluation.metrics
+    step = scenario.step
+    lines = []
+    if step.kind == 'setpoint':
+        band = f'{scenario.settling_threshold * 100:g} %'
+        lines += [
+            f'  rise time (10-90 %)     {_num(m.get("rise_time"), "s")}',
+            f'  overshoot               {_num(m.get("overshoot"), "%")}',
+            f'  settling time ({band:>4})    {_num(m.get("settling_time"), "s")}',
+            f'  steady-state error      {_num(m.get("steady_state_error"), "%")} '
+            f'(final {scenario.controlled_output} {_num(m.get("final_value"))} vs '
+            f'setpoint {step.final:g})',
+            f'  peak {scenario.controlled_output:<18} {_num(m.get("peak"))} at '
+            f'{_num(m.get("peak_time"), "s")}',
+        ]
+    else:
+        label = f'peak |{scenario.controlled_output}|'
+        lines += [
+            f'  {label:<23} {_num(m.get("peak"))} at {_num(m.get("peak_time"), "s")} '
+            'after the step',
+            f'  passive peak            {_num(m.get("passive_peak"))} (same plant and '
+            'disturbance, controller off, offline)',
+            f'  reduction factor        {_num(m.get("reduction"), "x", 3)}',
+        ]
+    lines.append(f'  peak |command|          {_num(m.get("peak_command"))} '
+                 f'({scenario.command_input}); whole run '
+                 f'[{_num(m.get("command_min"))}, {_num(m.get("command_max"))}]')
+    return lines
+
+
+def verdict_lines(evaluation):
+    """Return one line per requirement, PASS or FAIL."""
+    lines = []
+    for v in evaluation.verdicts:
+        if isinstance(v.value, tuple):
+            measured = f'[{_num(v.value[0])}, {_num(v.value[1])}]'
+        else:
+            measured = _num(v.value, v.unit)
+        lines.append(f"  {'PASS' if v.passed else 'FAIL'}  {v.text:<30} measured {measured}")
+    if not lines:
+        lines.append('  (no requirements stated)')
+    return lines
+
+
+def health_lines(health):
+    """Return the lines of an online run's real-time health (see online.Health)."""
+    d = health.plant
+    lines = [
+        f"  plant frames            {d.get('frames_run', 'n/a')} run, "
+        f"{d.get('late_callbacks', 'n/a')} late wake-ups (> half a frame), "
+        f"{d.get('catch_up_frames', 'n/a')} caught up, {d.get('slips', 'n/a')} slips "
+        f"({d.get('slipped_frames', 'n/a')} frames slipped)",
+        f"  plant lateness          p50 {_ms(d.get('lateness_p50'))}, "
+        f"p99 {_ms(d.get('lateness_p99'))}, max {_ms(d.get('lateness_max'))}; "
+        f"compute mean {_ms(d.get('compute_mean'))}, max {_ms(d.get('compute_max'))}",
+        f'  real-time factor        {_fixed(health.rtf_min)} (lowest plant window), '
+        f'{_fixed(health.rtf_stamps)} (frame stamps vs arrival, judged window)',
+        f'  state messages          {health.frames_received} received, '
+        f'{health.frames_missing} frames missing in the judged window',
+        '  latency (median / p95 / max), measured at the monitor:',
+        f'    plant frame -> measurement   {_stats(health.latency.get("plant_sensor", []))}',
+        f'    measurement -> command       {_stats(health.latency.get("sensor_command", []))}',
+        f'    command -> plant frame       {_stats(health.latency.get("command_plant", []))}',
+        f'    measurement -> plant frame   {_stats(health.latency.get("loop", []))}',
+    ]
+    for name, status in sorted(health.exit_codes.items()):
+        if status != 0:
+            lines.append(f'  node {name} exited with status {status}')
+    for problem in health.problems:
+        lines.append(f'  problem: {problem}')
+    return lines
+
+
+def _fixed(value):
+    """Return a real-time factor with four decimals, or ``n/a``."""
+    return 'n/a' if value is None else f'{value:.4f}'
+
+
+def _ms(seconds):
+    """Return seconds as milliseconds text, or ``n/a``."""
+    try:
+        return f'{float(seconds) * 1e3:.2f} ms'
+    except (TypeError, ValueError):
+        return 'n/a'
+
+
+def format_report(scenario, trace, evaluation, health=None):
+    """
+    Return the report of one run as a list of lines.
+
+    Parameters
+    ----------
+    scenario : dynsim_ros.loop.scenario.Scenario
+        The scenario.
+    trace : dynsim_ros.loop.record.Trace
+        The run's signals (for its mode and note).
+    evaluation : dynsim_ros.loop.evaluation.Evaluation
+        Metrics and verdicts.
+    health : dynsim_ros.loop.online.Health, optional
+        An online run's health.
+
+    """
+    step = scenario.step
+    what = 'setpoint' if step.kind == 'setpoint' else f'disturbance ({step.topic})'
+    lines = [
+        f'== {scenario.name}: {scenario.description}'.rstrip(': '),
+        f'  {trace.note}',
+        f'  step: {what} {step.initial:g} -> {step.final:g}; judged for '
+        f'{scenario.duration:g} s after it',
+        '  sample times: plant {:g} s, sensor {:g} s, controller {:g} s'.format(
+            scenario.step_size, scenario.sample_time('sensor'),
+            scenario.sample_time('controller')),
+        'metrics:',
+    ]
+    lines += metric_lines(scenario, evaluation)
+    lines.append('requirements:')
+    lines += verdict_lines(evaluation)
+    if health is not None:
+        lines.append('real-time health:')
+        lines += health_lines(health)
+        lines.append(f"  run {'HEALTHY' if health.healthy else 'NOT HEALTHY'}")
+    return lines
+
+
+def format_summary(rows):
+    """
+    Return the closing summary of several scenarios.
+
+    Parameters
+    ----------
+    rows : sequence of (str, str, str)
+        Scenario name, health (``healthy``, ``not healthy``, ``error``) and
+        requirements (``PASS``, ``FAIL``, ``-``).
+
+    """
+    lines = ['== summary']
+    for name, health, spec in rows:
+        lines.append(f'  {name:<16} run {health:<12} requirements {spec}')
+    return lines

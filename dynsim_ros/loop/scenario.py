@@ -1,0 +1,522 @@
+"""
+A closed-loop scenario: which nodes run, how they are wired, what is judged.
+
+A scenario is one ROS 2 parameters file, ``config/scenario_<name>.yaml``,
+installed to ``share/dynsim_ros/config``.  It has one block per node keyed
+by the node's fully qualified name in the scenario's namespace
+(``/<name>/<node>``; rcl and :mod:`dynsim_ros.paramfile` both accept it, and
+so is ``/**/<node>`` in a user's extra file) and a block ``dynsim_loop``
+that no node has, with the runner's own settings:
+
+``plant``
+    The plant model; its node is the executable ``<plant>_plant`` with the
+    node name ``<plant>``.
+``command_input``
+    The plant input the controller drives; remapped onto ``command``.
+``controlled_output``
+    The plant state or output that the sensor measures (its ``input`` is
+    remapped onto it) and that the metrics judge.
+``disturbance_input``
+    Optional: a plant input driven by the ``signal`` node (remapped from
+    ``signal``); the scenario is then a disturbance-rejection test.
+``duration``
+    Seconds recorded and judged after the step.
+``settling_threshold``
+    Half-width of the settling band, a fraction of the step (0.02).
+``spec.*``
+    The requirements (see :data:`SPEC_KEYS`).
+``description``
+    One line for the report.
+
+The step is read from the profiles, so it is written once: a setpoint
+scenario's controller has ``setpoint_profile: step:V0,V1,T`` and a
+disturbance scenario's signal node ``profile: step:V0,V1,T`` (its
+controller's setpoint is constant).
+
+Extra parameters files (``loop --params-file``) are applied after the
+scenario's own, as ``--params-file`` options are by rcl.  Within one file a
+``/**`` key applies first, then other wildcard keys, then the exact name.
+"""
+
+from dataclasses import dataclass, field
+import math
+import pathlib
+
+from dynsim_ros.control import controller_class
+from dynsim_ros.models import MODELS
+from dynsim_ros.paramfile import matches, ParamFileError, read_blocks
+from dynsim_ros.params import ParameterError
+from dynsim_ros.sensors.sensor_model import SensorModel
+from dynsim_ros.signals import Signal
+
+#: The scenarios shipped with the package, in the order ``loop all`` runs them.
+SCENARIO_NAMES = ('tank', 'table', 'aircraft_pitch')
+
+#: Key of the runner's block in a scenario file.
+LOOP_BLOCK = 'dynsim_loop'
+
+#: Requirements a scenario may state under ``spec.``, with their meaning.
+SPEC_KEYS = {
+    'overshoot_max': 'overshoot [%] below this',
+    'rise_time_max': 'rise time [s] below this',
+    'settling_time_max': 'settling time [s] below this',
+    'steady_state_error_max': 'steady-state error [% of the step] below this',
+    'command_min': 'every command at or above this',
+    'command_max': 'every command at or below this',
+    'peak_reduction_min': 'passive peak / controlled peak at or above this',
+}
+
+#: Keys of the ``dynsim_loop`` block besides ``spec.*``.
+LOOP_KEYS = ('description', 'plant', 'command_input', 'controlled_output',
+             'disturbance_input', 'duration', 'settling_threshold')
+
+#: Parameters of the plant node besides the model's (see dynsim_ros.nodes.plant_node).
+PLANT_NODE_KEYS = ('integrator', 'step_size', 'input_policy', 'publish_every',
+                   'input_timeout', 'failsafe_inputs', 'max_catch_up_frames',
+                   'allow_unstable', 'diagnostics_period')
+
+#: Parameters of the controller node besides the controller's own.
+CONTROLLER_NODE_KEYS = ('type', 'setpoint_profile', 'initial_setpoint',
+                        'measurement_timeout', 'stale_action', 'failsafe_command')
+
+#: Parameters of the sensor node besides the sensor model's.
+SENSOR_NODE_KEYS = ('stale_timeout',)
+
+#: Parameters of the signal node.
+SIGNAL_NODE_KEYS = ('profile', 'sample_time')
+
+#: Defaults of the plant node parameters the offline loop uses.
+PLANT_DEFAULTS = {'integrator': 'rk4', 'step_size': 0.01, 'input_policy': 'hold',
+                  'failsafe_inputs': (), 'allow_unstable': False}
+
+
+class ScenarioError(ValueError):
+    """A scenario or parameters file that cannot be used; the message says why."""
+
+
+@dataclass(frozen=True)
+class NodeLaunch:
+    """
+    How one node of a scenario is started.
+
+    Attributes
+    ----------
+    role : str
+        ``plant``, ``sensor``, ``controller`` or ``signal``.
+    executable : str
+        The console script in ``lib/dynsim_ros``.
+    name : str
+        The node name (the executable's default; not remapped).
+    remaps : tuple of (str, str)
+        Topic remappings ``FROM:=TO``.
+
+    """
+
+    role: str
+    executable: str
+    name: str
+    remaps: tuple = ()
+
+
+@dataclass(frozen=True)
+class Step:
+    """
+    The step a scenario is judged on.
+
+    Attributes
+    ----------
+    kind : str
+        ``setpoint`` (a setpoint step) or ``disturbance`` (a load step).
+    topic : str
+        Relative topic that carries it (``setpoint`` or the disturbance input).
+    initial, final : float
+        Values before and after the step.
+    time : float
+        When it happens, in the profile's time (since the node started) [s].
+
+    """
+
+    kind: str
+    topic: str
+    initial: float
+    final: float
+    time: float
+
+
+@dataclass
+class Scenario:
+    """
+    A loaded scenario (see the module docstring).
+
+    Attributes
+    ----------
+    name : str
+        The scenario's name, also its namespace ``/<name>``.
+    files : tuple of str
+        The parameters files, the scenario's own first.
+    plant : str
+        Plant model name.
+    command_input, controlled_output : str
+        Plant input driven by ``command`` and the judged plant state/output.
+    disturbance_input : str or None
+        Plant input driven by the signal node, if any.
+    duration : float
+        Seconds judged after the step.
+    settling_threshold : float
+        Settling band half-width, a fraction of the step.
+    spec : dict
+        Requirements by :data:`SPEC_KEYS` name.
+    description : str
+        One line.
+    params : dict
+        Each node role's parameters (``plant``, ``sensor``, ``controller`` and,
+        with a disturbance, ``signal``) as given in the files.
+
+    """
+
+    name: str
+    files: tuple
+    plant: str
+    command_input: str
+    controlled_output: str
+    disturbance_input: str
+    duration: float
+    settling_threshold: float
+    spec: dict
+    description: str
+    params: dict = field(default_factory=dict)
+
+    @property
+    def namespace(self):
+        """Return the scenario's namespace, ``/<name>``."""
+        return '/' + self.name
+
+    def fqn(self, node_name):
+        """Return the fully qualified name of a node of the scenario."""
+        return f'{self.namespace}/{node_name}'
+
+    @property
+    def plant_executable(self):
+        """Return the plant node's console script."""
+        return f'{self.plant}_plant'
+
+    def plant_setting(self, key):
+        """Return a plant node parameter, or its default."""
+        return self.params['plant'].get(key, PLANT_DEFAULTS.get(key))
+
+    @property
+    def step_size(self):
+        """Return the plant's frame period [s]."""
+        return float(self.plant_setting('step_size'))
+
+    def nodes(self):
+        """
+        Return the scenario's nodes in start order: plant, sensor, controller, signal.
+
+        The node that makes the step (the controller for a setpoint step, the
+        signal node for a disturbance) comes last, so that everything else is
+        running and connected when its profile's clock starts.
+        """
+        remaps = [(self.command_input, 'command')] if self.command_input != 'command' else []
+        nodes = [
+            NodeLaunch('plant', self.plant_executable, self.plant, tuple(remaps)),
+            NodeLaunch('sensor', 'sensor', 'sensor',
+                       ((('input', self.controlled_output),)
+                        if self.controlled_output != 'input' else ())),
+            NodeLaunch('controller', 'controller', 'controller'),
+        ]
+        if self.disturbance_input:
+            nodes.append(NodeLaunch('signal', 'signal', 'signal',
+                                    ((('signal', self.disturbance_input),)
+                                     if self.disturbance_input != 'signal' else ())))
+        return nodes
+
+    @property
+    def step(self):
+        """
+        Return the :class:`Step` the scenario is judged on.
+
+        Raises
+        ------
+        ScenarioError
+            When the profile that makes it is not a ``step:`` SPEC.
+        ValueError
+            When the profile is not a valid SPEC at all.
+
+        """
+        if self.disturbance_input:
+            spec, where = self.params['signal'].get('profile', ''), 'signal profile'
+            kind, topic = 'disturbance', self.disturbance_input
+        else:
+            spec = self.params['controller'].get('setpoint_profile', '')
+            where, kind, topic = 'controller setpoint_profile', 'setpoint', 'setpoint'
+        signal = Signal(spec)
+        if signal.kind != 'step':
+            _no_step(self.name, where, spec)
+        return Step(kind, topic, *signal.values)
+
+    @property
+    def setpoint_signal(self):
+        """Return the controller's setpoint as a :class:`Signal` of its node time."""
+        profile = self.params['controller'].get('setpoint_profile', '')
+        if str(profile).strip():
+            return Signal(profile)
+        return Signal(f"const:{float(self.params['controller'].get('initial_setpoint', 0.0))!r}")
+
+    def sample_time(self, role):
+        """Return the sample time of a node role [s] (the plant's is its step size)."""
+        if role == 'plant':
+            return self.step_size
+        value = self.params[role].get('sample_time')
+        if value is not None:
+            return float(value)
+        if role == 'sensor':
+            specs = SensorModel.parameters
+        elif role == 'controller':
+            specs = controller_class(self.params['controller'].get('type', 'pid')).parameters
+        else:
+            specs = ()
+        return float(next((p.default for p in specs if p.name == 'sample_time'), 0.01))
+
+
+def _no_step(name, where, spec):
+    """Raise the error for a scenario whose profile is not a step."""
+    raise ScenarioError(f"scenario '{name}': the {where} {spec!r} is not a step; "
+                        'the loop is judged on a step:V0,V1,T_STEP with V0 != V1')
+
+
+def package_share():
+    """
+    Return the installed ``share/dynsim_ros`` directory.
+
+    Found through the ament index; without it (a source checkout that is
+    not installed) the repository's own directory, which has ``config/``.
+    """
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return pathlib.Path(get_package_share_directory('dynsim_ros'))
+    except (ImportError, LookupError, ValueError):
+        return pathlib.Path(__file__).resolve().parents[2]
+
+
+def config_path(name):
+    """Return the path of scenario ``name``'s parameters file."""
+    return package_share() / 'config' / f'scenario_{name}.yaml'
+
+
+def _rank(key):
+    """Return the order in which a block applies: ``/**``, other wildcards, names."""
+    if key.strip('/') == '**':
+        return 0
+    return 1 if '*' in key else 2
+
+
+def node_parameters(blocks, fqn):
+    """
+    Return the parameters that the blocks of one file give the node ``fqn``.
+
+    Unlike :func:`dynsim_ros.paramfile.select` there is no fallback to the
+    first block: a node that no key selects gets nothing, as with rcl.
+    """
+    chosen = [(key, params) for key, params in blocks
+              if key.strip('/') != LOOP_BLOCK and matches(key, fqn)]
+    merged = {}
+    for _, params in sorted(chosen, key=lambda block: _rank(block[0])):
+        merged.update(params)
+    return merged
+
+
+def _read(path):
+    """Return the blocks of one parameters file, as a ScenarioError if unusable."""
+    try:
+        return read_blocks(path)
+    except ParamFileError as err:
+        raise ScenarioError(str(err)) from None
+
+
+def _check_bare_keys(path, blocks, names, namespace):
+    """Refuse a block keyed by a bare node name, which rcl applies in ``/`` only."""
+    for key, _ in blocks:
+        if key in names:
+            raise ScenarioError(
+                f"params file '{path}': the key '{key}' selects a node '/{key}' in the root "
+                f"namespace only, but the scenario's nodes run in '{namespace}'; write "
+                f"'{namespace}/{key}' or '/**/{key}'")
+
+
+def _known_keys(role, values):
+    """Return the parameter names a node of ``role`` has (for ``values``)."""
+    if role == 'plant':
+        return None
+    if role == 'sensor':
+        return {p.name for p in SensorModel.parameters} | set(SENSOR_NODE_KEYS)
+    if role == 'controller':
+        try:
+            cls = controller_class(values.get('type', 'pid'))
+        except ValueError as err:
+            raise ScenarioError(f'controller: {err}') from None
+        return {p.name for p in cls.parameters} | set(CONTROLLER_NODE_KEYS)
+    return set(SIGNAL_NODE_KEYS)
+
+
+def _check_node_keys(name, role, node_name, values, plant):
+    """Refuse a parameter that the node would not have."""
+    if role == 'plant':
+        known = {p.name for p in MODELS[plant].parameters} | set(PLANT_NODE_KEYS)
+    else:
+        known = _known_keys(role, values)
+    for key in values:
+        if key not in known and not key.startswith('qos_overrides.'):
+            raise ScenarioError(str(ParameterError(
+                key, values[key], f"unknown parameter of node '/{name}/{node_name}'; "
+                f"known: {', '.join(sorted(known))}")))
+
+
+def _loop_settings(name, per_file):
+    """Return the merged ``dynsim_loop`` parameters and check their names."""
+    settings = {}
+    for blocks in per_file:
+        for key, params in blocks:
+            if key.strip('/') == LOOP_BLOCK:
+                settings.update(params)
+    if not settings:
+        raise ScenarioError(f"scenario '{name}': no '{LOOP_BLOCK}' block with the runner's "
+                            'settings (plant, command_input, controlled_output, duration)')
+    for key, value in settings.items():
+        if key.startswith('spec.'):
+            if key[5:] not in SPEC_KEYS:
+                raise ScenarioError(str(ParameterError(
+                    key, value, 'a known requirement: ' + ', '.join(
+                        'spec.' + k for k in SPEC_KEYS))))
+        elif key not in LOOP_KEYS:
+            raise ScenarioError(str(ParameterError(
+                key, value, f"a key of the '{LOOP_BLOCK}' block: " + ', '.join(
+                    LOOP_KEYS + ('spec.*',)))))
+    return settings
+
+
+def _number(key, value, minimum=0.0):
+    """Return ``value`` as a finite float > ``minimum``, or raise a ScenarioError."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value) or value <= minimum:
+        raise ScenarioError(str(ParameterError(key, value, f'a finite number > {minimum:g}')))
+    return float(value)
+
+
+def _check_multiple(scenario, role):
+    """Refuse a sample time that is not a whole number of plant steps."""
+    h = scenario.step_size
+    period = scenario.sample_time(role)
+    ratio = period / h
+    if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+        raise ScenarioError(str(ParameterError(
+            f'{role}.sample_time', period,
+            f'a whole multiple of the plant step_size ({h:g} s), so that the offline '
+            'loop runs the same sample times')))
+
+
+def load_scenario(name, params_files=(), duration=None, path=None):
+    """
+    Load a scenario from its parameters file and optional extra files.
+
+    Parameters
+    ----------
+    name : str
+        Scenario name (the namespace), e.g. ``tank``.
+    params_files : sequence of str, optional
+        Extra ROS 2 parameters files, applied after the scenario's own.
+    duration : float, optional
+        Seconds judged after the step, instead of the file's ``duration``.
+    path : str, optional
+        The scenario's own file (default :func:`config_path`).
+
+    Raises
+    ------
+    ScenarioError
+        For an unknown scenario, an unreadable or malformed file, an unknown
+        parameter or setting, or settings that do not fit together; the
+        message names the file or parameter and what is allowed.
+
+    """
+    own = pathlib.Path(path) if path is not None else config_path(name)
+    if not own.is_file():
+        known = ', '.join(SCENARIO_NAMES)
+        raise ScenarioError(f"unknown scenario '{name}' (no file {own}); scenarios: {known}")
+    files = (str(own),) + tuple(str(p) for p in params_files)
+    per_file = [_read(p) for p in files]
+    settings = _loop_settings(name, per_file)
+
+    plant = settings.get('plant')
+    if plant not in MODELS:
+        raise ScenarioError(str(ParameterError(
+            f'{LOOP_BLOCK}.plant', plant, 'one of ' + ', '.join(MODELS))))
+    roles = [('plant', plant), ('sensor', 'sensor'), ('controller', 'controller')]
+    disturbance = settings.get('disturbance_input') or None
+    if disturbance:
+        roles.append(('signal', 'signal'))
+    names = {node_name for _, node_name in roles}
+    params = {}
+    for role, node_name in roles:
+        values = {}
+        for path_, blocks in zip(files, per_file):
+            _check_bare_keys(path_, blocks, names, '/' + name)
+            values.update(node_parameters(blocks, f'/{name}/{node_name}'))
+        _check_node_keys(name, role, node_name, values, plant)
+        params[role] = values
+
+    if duration is not None:
+        settings['duration'] = duration
+    spec = {k[5:]: v for k, v in settings.items() if k.startswith('spec.')}
+    for key, value in spec.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(str(ParameterError('spec.' + key, value, 'a number')))
+    scenario = Scenario(
+        name=name, files=files, plant=plant,
+        command_input=str(settings.get('command_input', '')),
+        controlled_output=str(settings.get('controlled_output', '')),
+        disturbance_input=disturbance,
+        duration=_number('duration', settings.get('duration')),
+        settling_threshold=_number('settling_threshold',
+                                   settings.get('settling_threshold', 0.02)),
+        spec={k: float(v) for k, v in spec.items()},
+        description=str(settings.get('description', '')), params=params)
+    _check_wiring(scenario)
+    return scenario
+
+
+def _check_wiring(scenario):
+    """Check the scenario's names against the plant model and its sample times."""
+    try:
+        model = MODELS[scenario.plant](**{
+            k: v for k, v in scenario.params['plant'].items()
+            if k in {p.name for p in MODELS[scenario.plant].parameters}})
+    except ValueError as err:
+        raise ScenarioError(f'plant {scenario.plant}: {err}') from None
+    inputs = tuple(model.input_names)
+    values = tuple(dict.fromkeys(tuple(model.state_names) + tuple(model.output_names)))
+    if scenario.command_input not in inputs:
+        raise ScenarioError(str(ParameterError(
+            f'{LOOP_BLOCK}.command_input', scenario.command_input,
+            f"an input of the {scenario.plant} plant: {', '.join(inputs)}")))
+    if scenario.controlled_output not in values:
+        raise ScenarioError(str(ParameterError(
+            f'{LOOP_BLOCK}.controlled_output', scenario.controlled_output,
+            f"a state or output of the {scenario.plant} plant: {', '.join(values)}")))
+    if scenario.disturbance_input and (scenario.disturbance_input not in inputs
+                                       or scenario.disturbance_input
+                                       == scenario.command_input):
+        raise ScenarioError(str(ParameterError(
+            f'{LOOP_BLOCK}.disturbance_input', scenario.disturbance_input,
+            f'another input of the {scenario.plant} plant than command_input: '
+            + ', '.join(i for i in inputs if i != scenario.command_input))))
+    try:
+        step = scenario.step
+        scenario.setpoint_signal
+    except ValueError as err:
+        if isinstance(err, ScenarioError):
+            raise
+        raise ScenarioError(f"scenario '{scenario.name}': {err}") from None
+    if step.initial == step.final:
+        _no_step(scenario.name, 'step', f'step:{step.initial:g},{step.final:g},{step.time:g}')
+    for role in ('sensor', 'controller') + (('signal',) if scenario.disturbance_input else ()):
+        _check_multiple(scenario, role)
