@@ -67,13 +67,14 @@ class Harness:
         self.values = {}
         self.diagnostics = []
         self._subs = [
-            self.driver.create_subscription(JointState, f'{ns}/state', self.states.append, 10),
+            self.driver.create_subscription(JointState, f'{ns}/state', self.states.append,
+                                            1000),
             self.driver.create_subscription(DiagnosticArray, '/diagnostics',
                                             self._on_diagnostics, 10)]
         for name in self.node.value_topics:
             self.values[name] = []
             self._subs.append(self.driver.create_subscription(
-                Float64, f'{ns}/{name}', lambda m, n=name: self.values[n].append(m.data), 10))
+                Float64, f'{ns}/{name}', lambda m, n=name: self.values[n].append(m.data), 1000))
         self.input_pubs = {name: self.driver.create_publisher(Float64, f'{ns}/{name}', 10)
                            for name in self.node.input_names}
         self.reset_client = self.driver.create_client(Trigger, f'{ns}/reset')

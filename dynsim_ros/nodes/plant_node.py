@@ -48,8 +48,11 @@ the state and the time; the state, input and output names cannot change at
 run time (they fix the topics).
 
 Topics and services (relative names, so ``-r __ns:=/cell1`` gives an
-independent instance; QoS: reliable, volatile, keep last 10)
----------------------------------------------------------------------------
+independent instance).  QoS: reliable, volatile; the state and value
+publishers keep the last 1000 messages (``FRAME_QUEUE``), so that a burst
+of frames (catch-up, a ``/clock`` step of many frames) reaches a subscriber
+whose queue is as deep; inputs and diagnostics keep the last 10.
+------------------------------------------------------------------------
 - subscribes one ``std_msgs/msg/Float64`` per input, named after it;
 - publishes one ``std_msgs/msg/Float64`` per state and output name (their
   union; a name that is both publishes the output ``g(t, x, u)``);
@@ -173,6 +176,11 @@ NODE_PARAMETERS = (
 #: Topic names a state, input or output may not have (the node's own topics).
 RESERVED_NAMES = ('state', 'diagnostics', 'clock', 'rosout', 'parameter_events')
 
+#: History depth of the state and value publishers: a burst of catch-up
+#: frames (a late wake-up, a /clock step of many frames) reaches a
+#: subscriber whose own queue is deep enough.
+FRAME_QUEUE = 1000
+
 #: Shortest interval between two repeated warnings of one kind [s].
 WARN_PERIOD = 5.0
 
@@ -264,9 +272,10 @@ class PlantNode(Node):
         self._fault = None
         self._window_running = False
         self._stale = set()
+        self._ever_started = False
 
-        self._state_pub = self.create_publisher(JointState, 'state', 10)
-        self._value_pubs = {name: self.create_publisher(Float64, name, 10)
+        self._state_pub = self.create_publisher(JointState, 'state', FRAME_QUEUE)
+        self._value_pubs = {name: self.create_publisher(Float64, name, FRAME_QUEUE)
                             for name in self._topics}
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._subs = [self.create_subscription(
@@ -480,7 +489,7 @@ class PlantNode(Node):
         if not sched.started:
             if self._sim_time() and now == 0:
                 return  # no /clock yet
-            self._anchor(now, first=True)
+            self._anchor(now, first=not self._ever_started)
         due = sched.due(now, slip=not self._sim_time())
         if due.backward:
             self._inputs.clock_reset(now)
@@ -504,11 +513,15 @@ class PlantNode(Node):
             self._inputs.prune(sched.stamp(self._sim.n))
 
     def _anchor(self, now, first=False):
-        """Anchor the next frame at ``now`` and re-phase the timer to it."""
+        """Anchor the next frame at ``now`` and re-phase the timer (``first``: the first start)."""
         self._scheduler.start(now)
         self._timer.reset()
         if first:
+            # Samples taken before the clock started (stamped 0 under a
+            # simulated clock) count as arriving at the start.
+            self._inputs.clock_reset(now)
             self._inputs.start(now)
+            self._ever_started = True
         self._stats.restart_window()
         self._window_running = False
 
