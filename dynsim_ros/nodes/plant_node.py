@@ -486,9 +486,9 @@ class PlantNode(Node):
         if sched.paused:
             return
         now = self._now()
+        if now == 0 and self._sim_time():
+            return  # no /clock yet
         if not sched.started:
-            if self._sim_time() and now == 0:
-                return  # no /clock yet
             self._anchor(now, first=not self._ever_started)
         due = sched.due(now, slip=not self._sim_time())
         if due.backward:
