@@ -86,9 +86,13 @@ extrapolation, ``delay`` need only the sample at ``t_n``), so the next
 frame's result is ready before it is due.  With ``subframe`` the step needs
 samples at ``t_n + c h``; the node keeps the samples it receives with their
 arrival times, so the sample "at" ``t_n + c h`` is the one that had arrived
-by then, and it finishes the step when the next frame is due.  Either way
-the numbers equal :func:`dynsim_ros.offline.run` for an input that changes
-at frame boundaries.
+by then (no sub-frame timer, no timer jitter in the samples), and it
+finishes the step at the first wake-up after the last sample time: in real
+time the next frame's tick, so ``x_{n+1}`` is published one step's compute
+time after ``t_{n+1}``.  Either way the numbers equal
+:func:`dynsim_ros.offline.run` for an input that changes at frame
+boundaries (under a simulated clock: once the clock has passed the frame's
+last sample time).
 
 With ``use_sim_time`` the node follows ``/clock``: every clock message runs
 exactly the frames it makes due (no slips), and nothing runs while the
@@ -298,6 +302,13 @@ class PlantNode(Node):
                           min_backward=Duration(nanoseconds=-1), on_clock_change=True),
             post_callback=lambda jump: self._wake.trigger())
         self._log_start()
+
+    def destroy_node(self):
+        """Stop listening to clock jumps, then destroy the node."""
+        handle, self._jump_handle = getattr(self, '_jump_handle', None), None
+        if handle is not None:
+            handle.unregister()
+        return super().destroy_node()
 
     # ----------------------------------------------------------------- set-up
 
