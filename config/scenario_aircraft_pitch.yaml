@@ -2,7 +2,7 @@
 # aircraft_pitch.yaml (University of Michigan linearised longitudinal model,
 # theta/delta = (1.151 s + 0.1774) / (s^3 + 0.739 s^2 + 0.921 s)) with its elevator
 # actuator (0.05 s lag, +-0.35 rad) and an attitude sensor in the loop.  The pitch
-# command steps by 0.2 rad three seconds after the controller starts.  Spec (the
+# command steps by 0.2 rad five seconds after the controller starts.  Spec (the
 # tutorial's): overshoot < 10 %, rise time < 2 s, settling time < 10 s (2 % band),
 # steady-state error < 2 %.
 #
@@ -48,7 +48,7 @@
     setpoint_weight_d: 0.0
     output_min: -0.35
     output_max: 0.35
-    setpoint_profile: 'step:0.0,0.2,3.0'
+    setpoint_profile: 'step:0.0,0.2,5.0'
     measurement_timeout: 0.5
     stale_action: failsafe
     failsafe_command: 0.0

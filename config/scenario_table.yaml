@@ -51,8 +51,8 @@
     failsafe_command: 0.0
 /table/signal:
   ros__parameters:
-    # The disturbance: 12 lbf three seconds after the signal node starts.
-    profile: 'step:0.0,53.37866,3.0'
+    # The disturbance: 12 lbf five seconds after the signal node starts.
+    profile: 'step:0.0,53.37866,5.0'
     sample_time: 0.01
 # Settings of the `loop` runner (no node has this name; ROS ignores the block).
 dynsim_loop:

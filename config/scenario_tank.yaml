@@ -1,7 +1,7 @@
 # Closed-loop scenario 'tank': level control of the lab-scale tank (tank_lab.yaml:
 # area 0.01 m^2, R = 400 s/m^2, time constant A R = 4 s, rim 0.4 m) through an
 # inflow valve that cannot go negative and opens at most 1e-3 m^3/s (1 L/s).
-# The level setpoint steps from 0 (empty tank) to 0.2 m three seconds after the
+# The level setpoint steps from 0 (empty tank) to 0.2 m five seconds after the
 # controller starts (0.5 L/s holds 0.2 m).  Spec: overshoot < 5 %, the valve stays
 # within [0, 1e-3] m^3/s.
 #
@@ -44,7 +44,7 @@
     anti_windup: conditional
     output_min: 0.0
     output_max: 0.001
-    setpoint_profile: 'step:0.0,0.2,3.0'
+    setpoint_profile: 'step:0.0,0.2,5.0'
     measurement_timeout: 0.5
     stale_action: failsafe
     failsafe_command: 0.0

@@ -5,7 +5,7 @@ Starts the plant, sensor and controller nodes in the namespace
 ``/aircraft_pitch`` with ``config/scenario_aircraft_pitch.yaml``: the plant's
 ``elevator_cmd`` input listens to ``/aircraft_pitch/command``, the sensor
 measures ``/aircraft_pitch/pitch`` and the controller steps the pitch command
-by 0.2 rad three seconds after it starts.  The ``loop aircraft_pitch``
+by 0.2 rad five seconds after it starts.  The ``loop aircraft_pitch``
 command starts the same nodes and judges the run.
 """
 

@@ -4,7 +4,7 @@ Launch the closed-loop scenario 'table': active isolation of the table suspensio
 Starts the plant, sensor, controller and signal nodes in the namespace
 ``/table`` with ``config/scenario_table.yaml``: the plant's ``force`` input
 listens to ``/table/command``, the signal node publishes the 12 lbf step
-force on ``/table/disturbance`` three seconds after it starts, and the
+force on ``/table/disturbance`` five seconds after it starts, and the
 sensor measures ``/table/position``.  The ``loop table`` command starts the
 same nodes and judges the run.
 """

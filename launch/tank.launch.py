@@ -4,7 +4,7 @@ Launch the closed-loop scenario 'tank': level control of the lab-scale tank.
 Starts the plant, sensor and controller nodes in the namespace ``/tank`` with
 ``config/scenario_tank.yaml``: the plant's ``inflow`` input listens to
 ``/tank/command``, the sensor measures ``/tank/level`` and the controller
-steps its setpoint from 0 to 0.2 m three seconds after it starts.  The
+steps its setpoint from 0 to 0.2 m five seconds after it starts.  The
 ``loop tank`` command starts the same nodes and judges the run.
 """
 

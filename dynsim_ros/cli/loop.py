@@ -86,6 +86,7 @@ def _run_one(name, args):
     """Run and report one scenario; return ``(status, health word, spec word)``."""
     try:
         scenario = load_scenario(name, args.params_file, args.duration)
+        offline.check(scenario)
         passive = None
         if scenario.disturbance_input:
             passive = offline.passive_peak(scenario)[0]

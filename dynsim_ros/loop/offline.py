@@ -95,6 +95,25 @@ def build_sensor(scenario):
     return SensorModel(**{k: v for k, v in scenario.params['sensor'].items() if k in names})
 
 
+def check(scenario):
+    """
+    Build every core object of the scenario once, as its nodes will at start.
+
+    Raises
+    ------
+    ValueError
+        For a value or combination a node would refuse (the message names
+        the parameter), so that no node needs to be started to find out.
+
+    """
+    sim = build_plant(scenario)
+    _failsafe(sim, scenario)
+    build_sensor(scenario)
+    build_controller(scenario)
+    if scenario.disturbance_input:
+        Signal(scenario.params['signal'].get('profile', 'const:0'))
+
+
 def _failsafe(sim, scenario):
     """Return the plant's input vector before any sample (``failsafe_inputs`` or zeros)."""
     values = tuple(scenario.plant_setting('failsafe_inputs') or ())
