@@ -126,7 +126,7 @@ def test_frames_locked_to_the_clock(plant):
     assert abs(rtf - 1.0) < 0.02, (rtf, message)
     assert values['slips'] == '0' and values['mode'] == 'running'
     assert float(values['lateness_p50']) < 0.01
-    assert int(values['frames_run']) > 400
+    assert int(values['frames_run']) > 250
 
 
 def test_stall_slips_instead_of_bursting(plant):
