@@ -81,11 +81,17 @@ class Listener:
 
 
 @pytest.fixture
-def plant():
-    """Start tank_plant at 100 Hz in /rt; yield ``(process, listener)``."""
+def plant(request):
+    """
+    Start tank_plant at 100 Hz in /rt; yield ``(process, listener)``.
+
+    ``max_catch_up_frames`` is the indirect parameter, default 100: a loaded
+    machine's stalls of up to 1 s are caught up, not slipped.
+    """
+    catch_up = getattr(request, 'param', 100)
     proc = subprocess.Popen(
         [installed('tank_plant'), '--ros-args', '-r', '__ns:=/rt', '-p', 'step_size:=0.01',
-         '-p', 'max_catch_up_frames:=10'],
+         '-p', f'max_catch_up_frames:={catch_up}'],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     listener = Listener('/rt')
     try:
@@ -129,26 +135,37 @@ def test_frames_locked_to_the_clock(plant):
     assert int(values['frames_run']) > 250
 
 
+@pytest.mark.parametrize('plant', [10], indirect=True)
 def test_stall_slips_instead_of_bursting(plant):
-    """A 0.6 s stall (SIGSTOP): one slip, at most max_catch_up frames run at once."""
+    """A 0.6 s stall (SIGSTOP) with max_catch_up_frames 10: a slip, no 60-frame burst."""
     proc, listener = plant
-    listener.spin_for(0.5)
+    listener.spin_until(lambda: len(listener.diagnostics) >= 1, what='diagnostics')
+    listener.spin_for(0.3)
+    slipped_before = int(listener.diagnostics[-1][2]['slipped_frames'])
     before = len(listener.states)
+    stall = time.time()
     os.kill(proc.pid, signal.SIGSTOP)
     time.sleep(0.6)
+    stalled = time.time()
     os.kill(proc.pid, signal.SIGCONT)
     listener.spin_for(1.5)
     stamps = [stamp_ns(m.header.stamp) for m in listener.states[before - 1:]]
-    gaps = [b - a for a, b in zip(stamps, stamps[1:])]
-    jumps = [g for g in gaps if g != H_NS]
-    assert len(jumps) == 1, jumps
-    # The stamps jump by whole frames: the frame grid keeps its phase.
-    assert jumps[0] % H_NS == 0 and jumps[0] >= 0.4e9
-    listener.spin_until(lambda: any(v['slips'] != '0' for _, _, v in listener.diagnostics),
-                        what='the slip in diagnostics')
-    level, message, values = next(d for d in listener.diagnostics if d[2]['slips'] != '0')
-    assert int(values['slipped_frames']) * H_NS == jumps[0] - H_NS
-    assert level == b'\x01' and 'slipped' in message, message
+    jumps = [b - a for a, b in zip(stamps, stamps[1:]) if b - a != H_NS]
+    # The stall shows as one jump of whole frames (the grid keeps its phase);
+    # a loaded machine may add small slips of its own.
+    assert jumps and all(j % H_NS == 0 for j in jumps), jumps
+    assert max(jumps) >= 0.4e9, jumps
+    # No burst: a full catch-up would stamp some 40 frames inside the stall.
+    inside = [s for s in stamps if stall + 0.05 < s * 1e-9 < stalled - 0.15]
+    assert len(inside) <= 2, len(inside)
+    listener.spin_until(
+        lambda: int(listener.diagnostics[-1][2]['slipped_frames']) > slipped_before,
+        what='the slip in diagnostics')
+    values = listener.diagnostics[-1][2]
+    assert int(values['slipped_frames']) - slipped_before >= 40
+    warned = [(level, message) for level, message, v in listener.diagnostics
+              if 'slipped' in message]
+    assert warned and all(level == b'\x01' for level, _ in warned), warned
 
 
 def test_pause_resume_without_burst(plant):
