@@ -494,7 +494,8 @@ def load_config(path):
     return plant, block['ros__parameters']
 
 
-CONFIG_FILES = sorted(CONFIG.glob('*.yaml'))
+# Plant presets only; the closed-loop scenario files (scenario_*.yaml) have their own tests.
+CONFIG_FILES = sorted(p for p in CONFIG.glob('*.yaml') if not p.name.startswith('scenario_'))
 
 
 def test_expected_config_files_shipped():
