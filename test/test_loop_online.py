@@ -23,6 +23,14 @@ by about 0.15 s); the table's reduction factor 0.3 (about 1.5 mm of the
 25 mm peak, a delay change of about 2 ms at the peak's rate of rise).
 The default tunings must also meet the specs online.
 
+The envelope holds while the online hops stay within the offline ``sample``
+model; a node timer that fires late on a busy machine (other test runs on
+the two cores) adds delay beyond it, which the runner measures and counts
+(``Health.beyond_model``).  A run with more than 1 % of its latency samples
+beyond the model, or with a plant slip after the step, was disturbed by the
+machine rather than by the loop: it is run once more, and the test fails if
+the second run is disturbed too.
+
 The durations are shortened (tank 8 s, aircraft 10 s, table 2 s after the
 step) so that all runs take well under two minutes.
 """
@@ -55,13 +63,35 @@ def _assert_within(key, value, envelope, tol):
     assert low <= value <= high, f'{key} online {value:.4g} outside [{low:.4g}, {high:.4g}]'
 
 
+def _disturbed(health):
+    """Return why a run was disturbed by the machine's load, or '' if it was not."""
+    if health.window.get('slips'):
+        return f'plant slipped after the step: {health.problems}'
+    if health.beyond_model > 0.01 * health.latency_samples:
+        return (f'{health.beyond_model} of {health.latency_samples} latency samples beyond '
+                'the offline transport model')
+    return ''
+
+
+def _run(scenario, attempts=2):
+    """Run the scenario online; once more if the machine disturbed the first run."""
+    reasons = []
+    for _ in range(attempts):
+        trace, health = online.run(scenario)
+        reason = _disturbed(health)
+        if not reason:
+            return trace, health
+        reasons.append(reason)
+    pytest.fail(f'every run was disturbed: {reasons}')
+
+
 def _assert_healthy(health, scenario):
     """Assert a healthy run whose nodes all exited 0."""
     assert health.healthy, health.problems
     assert set(health.exit_codes) == {n.name for n in scenario.nodes()}
     assert all(code == 0 for code in health.exit_codes.values())
-    assert health.plant.get('slips') == '0'
-    assert health.frames_received >= 0.95 * scenario.duration / scenario.step_size
+    assert health.window.get('slips') == 0
+    assert health.frames_received >= 0.95 * scenario.duration / scenario.publish_period
 
 
 @pytest.mark.parametrize('name, duration, spec', [
@@ -72,7 +102,7 @@ def _assert_healthy(health, scenario):
 def test_setpoint_scenario_online_matches_offline(name, duration, spec):
     """The online step metrics meet the spec and match the offline loop."""
     scenario = load_scenario(name, duration=duration)
-    trace, health = online.run(scenario)
+    trace, health = _run(scenario)
     _assert_healthy(health, scenario)
     metrics = evaluate(scenario, trace).metrics
     for key, limit in spec.items():
@@ -93,18 +123,31 @@ def test_setpoint_scenario_online_matches_offline(name, duration, spec):
     assert np.median(lat['sensor_command']) < scenario.sample_time('controller')
 
 
-def test_table_online_through_the_console_script():
-    """``loop table`` runs in real time, exits 0 and cuts the peak as offline does."""
+def test_table_online_cuts_the_peak_as_offline():
+    """The table's peak reduction online meets the spec and matches the offline loop."""
     scenario = load_scenario('table', duration=2.0)
     passive = offline.passive_peak(scenario)[0]
-    envelope = _envelope(scenario, passive)
-    res = subprocess.run([installed('loop'), 'table', '--duration', '2'],
-                         capture_output=True, text=True, timeout=120)
+    trace, health = _run(scenario)
+    _assert_healthy(health, scenario)
+    metrics = evaluate(scenario, trace, passive).metrics
+    assert metrics['reduction'] >= 3.0
+    _assert_within('reduction', metrics['reduction'], _envelope(scenario, passive), 0.3)
+
+
+def test_console_script_runs_a_scenario_in_real_time():
+    """``loop table`` starts the nodes, reports health and verdicts and exits 0."""
+    for attempt in range(2):
+        res = subprocess.run([installed('loop'), 'table', '--duration', '1'],
+                             capture_output=True, text=True, timeout=120)
+        if res.returncode != 3 or 'slipped' not in res.stdout + res.stderr:
+            break
     assert res.returncode == 0, res.stdout + res.stderr
     assert 'run HEALTHY' in res.stdout and 'PASS  peak reduction >= 3x' in res.stdout
     factor = float(re.search(r'reduction factor\s+([0-9.]+) x', res.stdout).group(1))
     assert factor >= 3.0
-    _assert_within('reduction', factor, envelope, 0.3)
+    for line in ('plant frame -> measurement', 'measurement -> command',
+                 'command -> plant frame', 'real-time factor', 'slips'):
+        assert line in res.stdout
 
 
 def test_a_node_that_fails_to_start_is_reported(tmp_path):

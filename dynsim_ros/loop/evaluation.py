@@ -153,8 +153,7 @@ def evaluate(scenario, trace, passive_peak=None):
             f"no {step.kind} step to {step.final:g} was recorded on '{step.topic}'")
     end = t0 + scenario.duration
     window = trace.output.between(t0, end + 1e-9)
-    h = scenario.step_size
-    if len(window) < 2 or window.t[-1] < end - 2.5 * h:
+    if len(window) < 2 or window.t[-1] < end - 2.5 * scenario.publish_period:
         last = f'{window.t[-1] - t0:.3f} s' if len(window) else 'none'
         raise EvaluationError(
             f"too few samples of '{scenario.controlled_output}' after the step: the last is "

@@ -7,7 +7,9 @@ of the plant with the node's integrator, input policy and step, a
 signal profiles) are stepped on the plant's frame grid ``t_n = n h``.  The
 sensor samples every ``sensor.sample_time``, the controller updates every
 ``controller.sample_time`` and the signal node publishes every
-``signal.sample_time`` (all whole multiples of ``h``), at frame starts.
+``signal.sample_time`` (all whole multiples of ``h``), at frame starts.  The
+plant output exists only at the frames the plant publishes (every
+``publish_every``-th), as online.
 
 Transport between the nodes (``transport``):
 
@@ -186,10 +188,11 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
     ranges = [sim.model.input_range(n) for n in names]
     failsafe_command = float(scenario.params['controller'].get('failsafe_command', 0.0))
     value = _value_of(sim, scenario.controlled_output)
+    publish_every = int(scenario.plant_setting('publish_every'))
 
     latest = _failsafe(sim, scenario)       # the latest accepted sample of every input
     measurement = None                      # the latest measurement the controller has
-    previous = None                         # the controlled output of the previous frame
+    latest_published = previous = None      # the last two published controlled outputs
     out, sp_rec, meas_rec, cmd_rec, dist_rec = [], [], [], [], []
 
     def accept(i, sample):
@@ -203,15 +206,18 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
             t = n * h
             before = latest.copy()
             # The plant publishes frame n with the inputs in force at its start.
-            y = value(before)
-            out.append((t, y))
+            if n % publish_every == 0:
+                y = value(before)
+                out.append((t, y))
+                previous, latest_published = latest_published, y
             if signal is not None and n % k_signal == 0:
                 d = float(signal(t))
                 dist_rec.append((t, d))
                 accept(i_dist, d)
             fresh = None
             if n % k_sensor == 0:
-                fresh = sensor.sample(previous if delayed and previous is not None else y)
+                fresh = sensor.sample(previous if delayed and previous is not None
+                                      else latest_published)
                 if fresh is not None:
                     meas_rec.append((t, fresh))
             if n % k_control == 0:
@@ -227,7 +233,6 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
                 measurement = fresh
             frame_input = before if delayed else latest.copy()
             sim.advance(lambda c, v=frame_input: v)
-            previous = y
     note = (f"offline, transport '{transport}': " + (
         'one sample of delay on each hop (plant->sensor, sensor->controller, '
         'controller->plant), the online worst case' if delayed else

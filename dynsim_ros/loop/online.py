@@ -49,13 +49,22 @@ sampling phase, which is what a loop experiences):
   transport delay from a measurement to the first frame that uses the
   command computed from it.
 
+The offline ``sample`` transport model bounds the first by one plant frame
+and the last by one controller period plus one frame; the report counts
+the samples beyond those bounds (plus ``LATENCY_SLACK`` for delivery),
+which happen when a node's timer fires late on a busy machine.
+
 Health
     From the plant's last diagnostics (after the window): frames run, late
     wake-ups, catch-up frames, slips, lateness and compute time, and the
-    lowest real-time factor of the plant's windows during the run; from the
-    frame stamps: missing frames and the real-time factor of the stamps
-    against their arrival.  A run is healthy when every node started and
-    exited with status 0, the plant did not slip, fault or leave running,
+    lowest real-time factor of the plant's windows during the run; the
+    counters are split at the step by the plant's last diagnostics before
+    it.  From the frame stamps: missing frames and the real-time factor of
+    the stamps against their arrival.  A run is healthy when every node
+    started and exited with status 0, the plant did not slip after the step
+    (a slip before it, while the loop is at rest and nothing is judged, for
+    instance while the other nodes start on a busy machine, is reported
+    only), did not fault or leave running,
     the plant was receiving commands (and the disturbance) when the step
     came, the controller never had a stale measurement, and the window
     could be judged.
@@ -91,6 +100,8 @@ STOP_TIMEOUT = 10.0
 STEP_MARGIN = 20.0
 #: Diagnostic period assumed when the plant block does not set one [s].
 DIAGNOSTICS_PERIOD = 1.0
+#: Latency allowed beyond the sample times before a hop exceeds the offline model [s].
+LATENCY_SLACK = 0.003
 
 
 class OnlineError(RuntimeError):
@@ -112,9 +123,18 @@ class Health:
         Frame-stamp span over arrival span of the state messages in the window.
     frames_received, frames_missing : int
         State messages in the window, and frames whose message did not arrive.
+    window, before_step : dict
+        The plant's ``slips``, ``slipped_frames``, ``late_callbacks`` and
+        ``catch_up_frames`` from the step to the end, and before the step (from
+        its last diagnostics before the step).
     latency : dict
         Lists of seconds: ``plant_sensor``, ``sensor_command``,
         ``command_plant``, ``loop``.
+    beyond_model, latency_samples : int
+        How many of the ``plant_sensor`` and ``loop`` samples exceed the
+        offline ``sample`` transport model (one plant frame, and one
+        controller period plus one frame, each plus ``LATENCY_SLACK``), of
+        how many.
     exit_codes : dict
         Exit status of each node after SIGINT (None if it had to be killed).
     problems : list of str
@@ -127,6 +147,10 @@ class Health:
     rtf_stamps: float = None
     frames_received: int = 0
     frames_missing: int = 0
+    window: dict = field(default_factory=dict)
+    before_step: dict = field(default_factory=dict)
+    beyond_model: int = 0
+    latency_samples: int = 0
     latency: dict = field(default_factory=dict)
     exit_codes: dict = field(default_factory=dict)
     problems: list = field(default_factory=list)
@@ -499,7 +523,7 @@ def run(scenario, duration=None, log=None):
         codes = state.stop()
     records = state.monitor.records
     trace = _trace(scenario, records, h)
-    health = _health(scenario, records, trace, t_step, duration, h)
+    health = _health(scenario, records, trace, t_step, duration, scenario.publish_period)
     health.exit_codes = codes
     health.problems = problems + health.problems
     for name, status in codes.items():
@@ -590,7 +614,7 @@ def latencies(stamps, measurements, commands, start, end):
 
 
 def _health(scenario, records, trace, t_step, duration, h):
-    """Return the :class:`Health` of a finished run."""
+    """Return the :class:`Health` of a finished run (``h``: time between published frames)."""
     health = Health()
     end = t_step + duration
     diags = records['diagnostics']
@@ -601,11 +625,17 @@ def _health(scenario, records, trace, t_step, duration, h):
             health.problems.append(f'plant fault: {values.get("fault") or message}')
         if values.get('mode') != 'running':
             health.problems.append(f"plant mode '{values.get('mode')}' at the end (not running)")
-        slips = _diag_value(values, 'slips')
-        if slips:
-            health.problems.append(f'the plant slipped {int(slips)} time(s) '
-                                   f"({values.get('slipped_frames')} frames): it fell behind "
-                                   'real time by more than max_catch_up_frames')
+        before = [v for a, _, _, v in diags if a <= t_step]
+        for key in ('slips', 'slipped_frames', 'late_callbacks', 'catch_up_frames'):
+            total = _diag_value(values, key) or 0.0
+            base = (_diag_value(before[-1], key) or 0.0) if before else 0.0
+            health.window[key] = int(total - base)
+            health.before_step[key] = int(base)
+        if health.window['slips']:
+            health.problems.append(
+                f"the plant slipped {health.window['slips']} time(s) after the step "
+                f"({health.window['slipped_frames']} frames): it fell behind real time by "
+                'more than max_catch_up_frames')
         rtfs = [_diag_value(v, 'real_time_factor') for a, _, _, v in diags
                 if t_step <= a <= end + 1.5 * DIAGNOSTICS_PERIOD]
         rtfs = [r for r in rtfs if r is not None]
@@ -627,4 +657,9 @@ def _health(scenario, records, trace, t_step, duration, h):
         span = arrivals[k].max() - arrivals[k].min()
         health.rtf_stamps = float((window[-1] - window[0]) / span) if span > 0 else None
     health.latency = latencies(stamps, trace.measurement.t, trace.command.t, t_step, end)
+    bounds = {'plant_sensor': h + LATENCY_SLACK,
+              'loop': scenario.sample_time('controller') + h + LATENCY_SLACK}
+    health.beyond_model = sum(int(np.sum(np.asarray(health.latency[k]) > bound))
+                              for k, bound in bounds.items())
+    health.latency_samples = sum(len(health.latency[k]) for k in bounds)
     return health

@@ -80,11 +80,15 @@ def verdict_lines(evaluation):
 def health_lines(health):
     """Return the lines of an online run's real-time health (see online.Health)."""
     d = health.plant
+    w, b = health.window, health.before_step
     lines = [
-        f"  plant frames            {d.get('frames_run', 'n/a')} run, "
-        f"{d.get('late_callbacks', 'n/a')} late wake-ups (> half a frame), "
-        f"{d.get('catch_up_frames', 'n/a')} caught up, {d.get('slips', 'n/a')} slips "
-        f"({d.get('slipped_frames', 'n/a')} frames slipped)",
+        f"  plant frames            {d.get('frames_run', 'n/a')} run; after the step: "
+        f"{w.get('late_callbacks', 'n/a')} late wake-ups (> half a frame), "
+        f"{w.get('catch_up_frames', 'n/a')} caught up, {w.get('slips', 'n/a')} slips "
+        f"({w.get('slipped_frames', 'n/a')} frames slipped)",
+        f"  before the step         {b.get('late_callbacks', 'n/a')} late wake-ups, "
+        f"{b.get('slips', 'n/a')} slips ({b.get('slipped_frames', 'n/a')} frames; the loop "
+        'is at rest and not judged then)',
         f"  plant lateness          p50 {_ms(d.get('lateness_p50'))}, "
         f"p99 {_ms(d.get('lateness_p99'))}, max {_ms(d.get('lateness_max'))}; "
         f"compute mean {_ms(d.get('compute_mean'))}, max {_ms(d.get('compute_max'))}",
@@ -97,6 +101,9 @@ def health_lines(health):
         f'    measurement -> command       {_stats(health.latency.get("sensor_command", []))}',
         f'    command -> plant frame       {_stats(health.latency.get("command_plant", []))}',
         f'    measurement -> plant frame   {_stats(health.latency.get("loop", []))}',
+        f'  beyond the offline model {health.beyond_model} of {health.latency_samples} '
+        'latency samples (one frame plant -> measurement, one controller period + one '
+        'frame measurement -> plant frame)',
     ]
     for name, status in sorted(health.exit_codes.items()):
         if status != 0:

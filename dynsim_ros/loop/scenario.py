@@ -87,7 +87,7 @@ SIGNAL_NODE_KEYS = ('profile', 'sample_time')
 
 #: Defaults of the plant node parameters the offline loop uses.
 PLANT_DEFAULTS = {'integrator': 'rk4', 'step_size': 0.01, 'input_policy': 'hold',
-                  'failsafe_inputs': (), 'allow_unstable': False}
+                  'failsafe_inputs': (), 'allow_unstable': False, 'publish_every': 1}
 
 
 class ScenarioError(ValueError):
@@ -208,6 +208,11 @@ class Scenario:
     def step_size(self):
         """Return the plant's frame period [s]."""
         return float(self.plant_setting('step_size'))
+
+    @property
+    def publish_period(self):
+        """Return the time between two published plant frames [s]."""
+        return self.step_size * int(self.plant_setting('publish_every'))
 
     def nodes(self):
         """
