@@ -207,6 +207,17 @@ def test_bad_scenario_input_is_a_clear_error(tmp_path, text, what):
         _scenario('tank', _write(tmp_path, text))
 
 
+def test_plant_preset_with_a_bare_key_applies_below_namespaced_keys(tmp_path):
+    """A plant preset keyed ``tank:`` applies, as the plant node does, under rcl's keys."""
+    preset = _write(tmp_path, 'tank:\n  ros__parameters:\n    max_catch_up_frames: 20\n'
+                    '    area: 0.02\n', 'preset.yaml')
+    sc = _scenario('tank', preset)
+    assert sc.params['plant']['max_catch_up_frames'] == 20
+    # The scenario file's /tank/tank block sets the area, and rcl's value wins.
+    assert sc.params['plant']['area'] == 0.01
+    _scenario('tank', share('config', 'tank_lab.yaml'))
+
+
 def test_unknown_scenario_is_a_clear_error():
     """An unknown scenario name lists the known ones."""
     with pytest.raises(ScenarioError, match='tank, table, aircraft_pitch'):

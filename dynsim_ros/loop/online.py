@@ -9,6 +9,8 @@ in-process rclpy node, ``loop_monitor`` in the scenario's namespace,
 subscribed to ``setpoint``, ``measurement``, ``command``, the controlled
 output, the disturbance, the plant's ``state`` and ``/diagnostics``), then
 stops the nodes with SIGINT and checks that each exits with status 0.
+The nodes' output goes to log files in a temporary directory, removed after
+a healthy run and named in the problems (or the error) otherwise.
 
 Start order and timing
     The nodes start one by one: plant, sensor, controller, then (for a
@@ -74,6 +76,7 @@ from dataclasses import dataclass, field
 import math
 import os
 import pathlib
+import shutil
 import signal
 import subprocess
 import tempfile
@@ -531,6 +534,10 @@ def run(scenario, duration=None, log=None):
             health.problems.append(
                 f'node {name} exited with status {status} after SIGINT (expected 0)'
                 if status is not None else f'node {name} did not exit after SIGINT (killed)')
+    if health.healthy:
+        shutil.rmtree(state.logdir, ignore_errors=True)
+    else:
+        health.problems.append(f'node logs: {state.logdir}')
     return trace, health
 
 

@@ -36,6 +36,10 @@ controller's setpoint is constant).
 Extra parameters files (``loop --params-file``) are applied after the
 scenario's own, as ``--params-file`` options are by rcl.  Within one file a
 ``/**`` key applies first, then other wildcard keys, then the exact name.
+A block keyed by a bare node name applies, for rcl, to a node in the root
+namespace only; the plant node applies one keyed by its own name as well,
+below everything rcl set (so ``--params-file config/tank_lab.yaml`` works),
+and a bare key of another node of the scenario is refused with a message.
 """
 
 from dataclasses import dataclass, field
@@ -459,12 +463,20 @@ def load_scenario(name, params_files=(), duration=None, path=None):
     disturbance = settings.get('disturbance_input') or None
     if disturbance:
         roles.append(('signal', 'signal'))
-    names = {node_name for _, node_name in roles}
+    # The plant node applies a block keyed by its bare name too (for what rcl did
+    # not set), so that the plant presets (``tank: ...``) serve in a namespace.
+    names = {node_name for _, node_name in roles} - {plant}
+    for path_, blocks in zip(files, per_file):
+        _check_bare_keys(path_, blocks, names, '/' + name)
     params = {}
     for role, node_name in roles:
         values = {}
-        for path_, blocks in zip(files, per_file):
-            _check_bare_keys(path_, blocks, names, '/' + name)
+        if role == 'plant':
+            for blocks in per_file:
+                for key, block in blocks:
+                    if key == plant:
+                        values.update(block)
+        for blocks in per_file:
             values.update(node_parameters(blocks, f'/{name}/{node_name}'))
         _check_node_keys(name, role, node_name, values, plant)
         params[role] = values
