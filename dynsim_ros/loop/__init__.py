@@ -1,1 +1,16 @@
-"""Closed-loop scenarios: configuration, offline runner and online runner."""
+"""
+Closed-loop scenarios: configuration, offline runner, online runner, report.
+
+- :mod:`dynsim_ros.loop.scenario`: load ``config/scenario_<name>.yaml`` (the
+  nodes' parameters and the runner's ``dynsim_loop`` settings), the nodes,
+  namespace and remaps of a scenario, its step.
+- :mod:`dynsim_ros.loop.offline`: the same loop with the core objects and no
+  ROS, as fast as possible, with a stated transport model.
+- :mod:`dynsim_ros.loop.online`: the nodes as processes in real time,
+  recorded over topics; real-time health and latencies (imports rclpy).
+- :mod:`dynsim_ros.loop.record`: the recorded signals of a run.
+- :mod:`dynsim_ros.loop.evaluation`: step metrics and requirement verdicts.
+- :mod:`dynsim_ros.loop.report`: the text report.
+
+Only :mod:`dynsim_ros.loop.online` needs ROS; nothing here imports it.
+"""

@@ -455,16 +455,17 @@ class _Run:
         return codes
 
 
-def run(scenario, duration=None, log=None):
+def run(scenario, log=None):
     """
     Run the scenario in real time; return ``(trace, health)``.
+
+    Records the scenario's ``duration`` after the step (load the scenario
+    with another ``duration`` to shorten or lengthen a run).
 
     Parameters
     ----------
     scenario : dynsim_ros.loop.scenario.Scenario
         The loaded scenario.
-    duration : float, optional
-        Seconds judged after the step (default: the scenario's).
     log : callable, optional
         ``log(text)`` gets progress lines (default: none).
 
@@ -476,7 +477,7 @@ def run(scenario, duration=None, log=None):
 
     """
     log = log or (lambda text: None)
-    duration = scenario.duration if duration is None else float(duration)
+    duration = scenario.duration
     step = scenario.step
     h = scenario.step_size
     period = float(scenario.plant_setting('diagnostics_period') or DIAGNOSTICS_PERIOD)
