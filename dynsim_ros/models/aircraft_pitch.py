@@ -60,6 +60,8 @@ class AircraftPitch(Model):
     input_names = ('elevator_cmd',)
     #: ``flight_path_angle`` is ``pitch - alpha`` (small perturbations).
     output_names = ('pitch', 'pitch_rate', 'elevator', 'flight_path_angle')
+    units = {'alpha': 'rad', 'pitch_rate': 'rad/s', 'pitch': 'rad', 'elevator': 'rad',
+             'elevator_cmd': 'rad', 'flight_path_angle': 'rad'}
 
     def configure(self):
         """Shape the airframe matrices; the model is linear without a limit."""

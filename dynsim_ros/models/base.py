@@ -21,6 +21,14 @@ class Model:
     and ``output_names`` in :meth:`configure` (they may depend on the
     parameters) and implement :meth:`f`, :meth:`g` and :meth:`initial_state`.
 
+    Subclasses also give the SI unit of every state, input and output in
+    ``units``, a mapping from the signal's name to a unit string written as
+    the parameters' units are (``'m'``, ``'m^3/s'``, ``'N'``, ``'rad/s'``,
+    ``'m/s^2'``; angles in ``'rad'``).  A model whose names depend on its
+    parameters may set it per instance in :meth:`configure`; ``lti`` leaves
+    it empty, so its signals are unitless.  Read a unit with :meth:`unit`,
+    which gives ``''`` for a name without one.
+
     Parameters
     ----------
     **values
@@ -42,6 +50,8 @@ class Model:
     output_names = ()
     #: Allowed range of each input sample, by input name; default unbounded.
     input_ranges = {}
+    #: SI unit of each state, input and output, by name; default none (see :meth:`unit`).
+    units = {}
 
     def __init__(self, **values):
         self.params = validate_all(self.parameters, values)
@@ -69,6 +79,10 @@ class Model:
     def input_range(self, name):
         """Return the allowed ``(low, high)`` of one input's samples."""
         return self.input_ranges.get(name, (-np.inf, np.inf))
+
+    def unit(self, name):
+        """Return the SI unit of a state, input or output, or ``''`` if it has none."""
+        return self.units.get(name, '')
 
     def health(self, x):
         """

@@ -30,6 +30,8 @@ class Table(Model):
     state_names = ('position', 'velocity')
     input_names = ('force', 'disturbance')
     output_names = ('acceleration',)
+    units = {'position': 'm', 'velocity': 'm/s', 'force': 'N', 'disturbance': 'N',
+             'acceleration': 'm/s^2'}
 
     def matrices(self):
         """Return ``(A, B, C, D)``; the output is the acceleration."""

@@ -37,6 +37,7 @@ class Tank(Model):
     input_names = ('inflow',)
     output_names = ('level', 'outflow', 'spill')
     input_ranges = {'inflow': (0.0, math.inf)}
+    units = {'level': 'm', 'inflow': 'm^3/s', 'outflow': 'm^3/s', 'spill': 'm^3/s'}
 
     def configure(self):
         """Check that the initial level is within the rim."""

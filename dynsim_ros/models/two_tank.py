@@ -58,6 +58,8 @@ class TwoTank(Model):
     input_names = ('inflow1', 'inflow2')
     output_names = ('flow12', 'outflow', 'volume')
     input_ranges = {'inflow1': (0.0, math.inf), 'inflow2': (0.0, math.inf)}
+    units = {'level1': 'm', 'level2': 'm', 'inflow1': 'm^3/s', 'inflow2': 'm^3/s',
+             'flow12': 'm^3/s', 'outflow': 'm^3/s', 'volume': 'm^3'}
 
     def configure(self):
         """Note whether the tanks interact."""
