@@ -4,6 +4,9 @@ The text report of a closed-loop run: metrics, verdicts and real-time health.
 :func:`format_report` turns a scenario, its :class:`Evaluation` and (online)
 the health summary of :mod:`dynsim_ros.loop.online` into lines for a
 terminal; :func:`format_summary` gives one line per scenario for ``loop all``.
+Signal values (the step, peaks, final value, setpoint, commands) carry the
+plant model's SI unit of their signal (:meth:`Scenario.unit`); times are in
+seconds, the overshoot and the steady-state error in percent of the step.
 """
 
 import math
@@ -32,9 +35,11 @@ def _stats(values, unit='ms', scale=1e3):
 
 
 def metric_lines(scenario, evaluation):
-    """Return the lines of the step metrics."""
+    """Return the lines of the step metrics, signal values in the plant's SI units."""
     m = evaluation.metrics
     step = scenario.step
+    unit = scenario.unit(scenario.controlled_output)
+    command = scenario.unit(scenario.command_input)
     lines = []
     if step.kind == 'setpoint':
         band = f'{scenario.settling_threshold * 100:g} %'
@@ -43,32 +48,38 @@ def metric_lines(scenario, evaluation):
             f'  overshoot               {_num(m.get("overshoot"), "%")}',
             f'  settling time ({band:>4})    {_num(m.get("settling_time"), "s")}',
             f'  steady-state error      {_num(m.get("steady_state_error"), "%")} '
-            f'(final {scenario.controlled_output} {_num(m.get("final_value"))} vs '
-            f'setpoint {step.final:g})',
-            f'  peak {scenario.controlled_output:<18} {_num(m.get("peak"))} at '
+            f'(final {scenario.controlled_output} {_num(m.get("final_value"), unit)} vs '
+            f'setpoint {_with(f"{step.final:g}", unit)})',
+            f'  peak {scenario.controlled_output:<18} {_num(m.get("peak"), unit)} at '
             f'{_num(m.get("peak_time"), "s")}',
         ]
     else:
         label = f'peak |{scenario.controlled_output}|'
         lines += [
-            f'  {label:<23} {_num(m.get("peak"))} at {_num(m.get("peak_time"), "s")} '
+            f'  {label:<23} {_num(m.get("peak"), unit)} at {_num(m.get("peak_time"), "s")} '
             'after the step',
-            f'  passive peak            {_num(m.get("passive_peak"))} (same plant and '
+            f'  passive peak            {_num(m.get("passive_peak"), unit)} (same plant and '
             'disturbance, controller off, offline)',
             f'  reduction factor        {_num(m.get("reduction"), "x", 3)}',
         ]
-    lines.append(f'  peak |command|          {_num(m.get("peak_command"))} '
-                 f'({scenario.command_input}); whole run '
-                 f'[{_num(m.get("command_min"))}, {_num(m.get("command_max"))}]')
+    lines.append(f'  peak |command|          {_num(m.get("peak_command"), command)} '
+                 f'({scenario.command_input}); whole run ' + _with(
+                     f'[{_num(m.get("command_min"))}, {_num(m.get("command_max"))}]',
+                     command))
     return lines
 
 
-def verdict_lines(evaluation):
-    """Return one line per requirement, PASS or FAIL."""
+def _with(text, unit):
+    """Return ``text`` followed by ``unit``, or ``text`` alone without a unit."""
+    return f'{text} {unit}' if unit else text
+
+
+def verdict_lines(evaluation, command_unit=''):
+    """Return one line per requirement, PASS or FAIL; a command range in ``command_unit``."""
     lines = []
     for v in evaluation.verdicts:
         if isinstance(v.value, tuple):
-            measured = f'[{_num(v.value[0])}, {_num(v.value[1])}]'
+            measured = _with(f'[{_num(v.value[0])}, {_num(v.value[1])}]', command_unit)
         else:
             measured = _num(v.value, v.unit)
         lines.append(f"  {'PASS' if v.passed else 'FAIL'}  {v.text:<30} measured {measured}")
@@ -144,10 +155,11 @@ def format_report(scenario, trace, evaluation, health=None):
     """
     step = scenario.step
     what = 'setpoint' if step.kind == 'setpoint' else f'disturbance ({step.topic})'
+    unit = scenario.unit(scenario.controlled_output if step.kind == 'setpoint' else step.topic)
     lines = [
         f'== {scenario.name}: {scenario.description}'.rstrip(': '),
         f'  {trace.note}',
-        f'  step: {what} {step.initial:g} -> {step.final:g}; judged for '
+        f'  step: {what} {step.initial:g} -> {_with(f"{step.final:g}", unit)}; judged for '
         f'{scenario.duration:g} s after it',
         '  sample times: plant {:g} s, sensor {:g} s, controller {:g} s'.format(
             scenario.step_size, scenario.sample_time('sensor'),
@@ -156,7 +168,7 @@ def format_report(scenario, trace, evaluation, health=None):
     ]
     lines += metric_lines(scenario, evaluation)
     lines.append('requirements:')
-    lines += verdict_lines(evaluation)
+    lines += verdict_lines(evaluation, scenario.unit(scenario.command_input))
     if health is not None:
         lines.append('real-time health:')
         lines += health_lines(health)

@@ -175,6 +175,9 @@ class Scenario:
     params : dict
         Each node role's parameters (``plant``, ``sensor``, ``controller`` and,
         with a disturbance, ``signal``) as given in the files.
+    units : dict
+        SI unit of each plant state, input and output, by name (from the
+        plant model, see :meth:`dynsim_ros.models.base.Model.unit`).
 
     """
 
@@ -189,6 +192,7 @@ class Scenario:
     spec: dict
     description: str
     params: dict = field(default_factory=dict)
+    units: dict = field(default_factory=dict)
 
     @property
     def namespace(self):
@@ -203,6 +207,10 @@ class Scenario:
     def plant_executable(self):
         """Return the plant node's console script."""
         return f'{self.plant}_plant'
+
+    def unit(self, name):
+        """Return the SI unit of a plant state, input or output, or ``''`` if none."""
+        return self.units.get(name, '')
 
     def plant_setting(self, key):
         """Return a plant node parameter, or its default."""
@@ -511,6 +519,7 @@ def _check_wiring(scenario):
         raise ScenarioError(f'plant {scenario.plant}: {err}') from None
     inputs = tuple(model.input_names)
     values = tuple(dict.fromkeys(tuple(model.state_names) + tuple(model.output_names)))
+    scenario.units = {name: model.unit(name) for name in inputs + values}
     if scenario.command_input not in inputs:
         raise ScenarioError(str(ParameterError(
             f'{LOOP_BLOCK}.command_input', scenario.command_input,
