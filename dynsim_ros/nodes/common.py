@@ -150,6 +150,35 @@ class ParameterBinding:
             self._on_change(changed)
 
 
+def refuse_unknown_overrides(node, what, tolerated=()):
+    """
+    Raise :class:`StartupError` for a parameter given at start that ``node`` lacks.
+
+    rcl hands a node every value its command line and parameter files give
+    it, declared or not; an undeclared one would be ignored silently, so a
+    typo (``kpp`` for ``kp``) would go unnoticed.  Call this after declaring
+    every parameter.  ``qos_overrides.*`` and the names in ``tolerated`` are
+    accepted.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node, with all its parameters declared.
+    what : str
+        How to name the node in the message, e.g. ``'the tank plant node'``.
+    tolerated : iterable of str
+        Names that are accepted without being declared.
+
+    """
+    tolerated = set(tolerated)
+    for name, param in getattr(node, '_parameter_overrides', {}).items():
+        if node.has_parameter(name) or name in tolerated or name.startswith('qos_overrides.'):
+            continue
+        known = sorted(n for n in node._parameters if not n.startswith('qos_overrides.'))
+        raise StartupError(str(ParameterError(
+            name, param.value, f"unknown parameter of {what}; known: {', '.join(known)}")))
+
+
 def finite(value):
     """Return whether a message value is a finite number."""
     return isinstance(value, (int, float)) and math.isfinite(value)

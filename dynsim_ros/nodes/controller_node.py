@@ -30,7 +30,8 @@ NaN and infinite samples are ignored, counted and warned about (throttled).
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from dynsim_ros.control import controller_class, CONTROLLER_TYPES
-from dynsim_ros.nodes.common import finite, ParameterBinding, run_node
+from dynsim_ros.nodes.common import (
+    finite, ParameterBinding, refuse_unknown_overrides, run_node)
 from dynsim_ros.params import Param, ParameterError
 from dynsim_ros.signals import FORMS, Signal
 from rclpy.clock import Clock, ClockType
@@ -84,9 +85,10 @@ class ControllerNode(Node):
         self._type = ParameterBinding(self, (TYPE_PARAMETER,))['type']
         self._cls = controller_class(self._type)
         self._names = tuple(p.name for p in self._cls.parameters)
-        self._warn_foreign_parameters()
+        foreign = self._warn_foreign_parameters()
         self._binding = ParameterBinding(self, self._cls.parameters + NODE_PARAMETERS,
                                          check=self._check, on_change=self._on_change)
+        refuse_unknown_overrides(self, f'the {self._type} controller node', foreign)
         values = self._binding.values
         self.controller = self._cls(**{n: values[n] for n in self._names})
         self._profile = _profile(values['setpoint_profile'])
@@ -121,9 +123,10 @@ class ControllerNode(Node):
     # Parameters -----------------------------------------------------------
 
     def _warn_foreign_parameters(self):
-        """Warn about given parameters that belong to other controller types only."""
+        """Warn about given parameters of other controller types only; return their names."""
         given = set(getattr(self, '_parameter_overrides', {}))
         own = set(self._names)
+        foreign = set()
         for name, cls in CONTROLLER_TYPES.items():
             for spec in cls.parameters:
                 if spec.name in given and spec.name not in own:
@@ -131,6 +134,8 @@ class ControllerNode(Node):
                         f"parameter '{spec.name}' belongs to controller type '{name}', not "
                         f"'{self._type}'; it is ignored (this type has: {', '.join(self._names)})")
                     given.discard(spec.name)
+                    foreign.add(spec.name)
+        return foreign
 
     def _check(self, values):
         """Reject a set of values the controller or the profile would refuse."""

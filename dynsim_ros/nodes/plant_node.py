@@ -136,7 +136,8 @@ from dynsim_ros.input_stream import InputStream
 from dynsim_ros.integrators import INTEGRATORS, make_integrator
 from dynsim_ros.integrators.stability import check_step
 from dynsim_ros.models import MODELS
-from dynsim_ros.nodes.common import ParameterBinding, run_node, StartupError
+from dynsim_ros.nodes.common import (
+    ParameterBinding, refuse_unknown_overrides, run_node, StartupError)
 from dynsim_ros.nodes.plant_diagnostics import diagnostic_array
 from dynsim_ros.paramfile import ParamFileError, read_blocks
 from dynsim_ros.params import Param, ParameterError
@@ -259,7 +260,7 @@ class PlantNode(Node):
                                    kwargs.get('use_global_arguments', True))
         self._params = ParameterBinding(self, specs, check=self._check,
                                         on_change=self._on_change)
-        self._refuse_unknown_overrides(specs)
+        refuse_unknown_overrides(self, f'the {plant} plant node')
         values = self._params.values
         config = self._build(values)
         self._report = config.report
@@ -337,16 +338,6 @@ class PlantNode(Node):
                 except TypeError:
                     raise StartupError(str(ParameterError(
                         name, value, 'a number, string, boolean or list of them'))) from None
-
-    def _refuse_unknown_overrides(self, specs):
-        """Raise StartupError for a parameter given at start that this node does not have."""
-        known = {s.name for s in specs}
-        for name, param in self._parameter_overrides.items():
-            if self.has_parameter(name) or name.startswith('qos_overrides.'):
-                continue
-            raise StartupError(str(ParameterError(
-                name, param.value, f'unknown parameter of the {self._plant} plant node; '
-                f"known: {', '.join(sorted(known))}")))
 
     def _log_start(self):
         """Log what runs, and warn about an allowed unstable step."""

@@ -36,7 +36,8 @@ or SIGTERM end the node with status 0.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from dynsim_ros.nodes.common import finite, ParameterBinding, run_node
+from dynsim_ros.nodes.common import (
+    finite, ParameterBinding, refuse_unknown_overrides, run_node)
 from dynsim_ros.params import Param
 from dynsim_ros.sensors import SensorModel
 from rclpy.clock import Clock, ClockType
@@ -87,6 +88,7 @@ class SensorNode(Node):
             self, SensorModel.parameters + NODE_PARAMETERS,
             check=lambda values: SensorModel.validate(_model_values(values)),
             on_change=self._changed)
+        refuse_unknown_overrides(self, 'the sensor node')
         self.sensor = SensorModel(**_model_values(self._binding.values))
         self._latest = None
         self._last_input = None

@@ -10,7 +10,7 @@ time 0, so the profile's times are simulated times.  ``profile`` may change
 at run time; the time base stays the node's start.
 """
 
-from dynsim_ros.nodes.common import ParameterBinding, run_node
+from dynsim_ros.nodes.common import ParameterBinding, refuse_unknown_overrides, run_node
 from dynsim_ros.params import Param, ParameterError
 from dynsim_ros.signals import FORMS, Signal
 from rclpy.node import Node
@@ -39,6 +39,7 @@ class SignalNode(Node):
         self._binding = ParameterBinding(
             self, PARAMETERS, check=lambda values: _signal(values['profile']),
             on_change=self._on_change)
+        refuse_unknown_overrides(self, 'the signal node')
         self._signal = _signal(self._binding['profile'])
         self._pub = self.create_publisher(Float64, 'signal', 10)
         self._start = self.get_clock().now()
