@@ -213,6 +213,11 @@ def _names(model):
     return tuple(model.state_names), tuple(model.input_names), tuple(model.output_names)
 
 
+def _labelled(model, names):
+    """Return ``names`` joined by commas, each with its SI unit, e.g. ``level [m]``."""
+    return ', '.join(f'{n} [{model.unit(n)}]' if model.unit(n) else n for n in names)
+
+
 def _param_files(args):
     """Return the ``--params-file`` paths in ROS command-line arguments."""
     paths, ros = [], False
@@ -345,8 +350,8 @@ class PlantNode(Node):
         self.get_logger().info(
             f"{self._plant} plant: integrator {self._params['integrator']}, input policy "
             f"{self._params['input_policy']}, step {self._h:g} s, stability margin "
-            f'{r.margin:.3g}; inputs {", ".join(self._input_names)}; publishing '
-            f'{", ".join(self._topics)} and state')
+            f'{r.margin:.3g}; inputs {_labelled(self._sim.model, self._input_names)}; '
+            f'publishing {_labelled(self._sim.model, self._topics)} and state')
         if not r.stable:
             self.get_logger().warn(f'{r.message} (running anyway: allow_unstable is true)')
 
