@@ -6,20 +6,24 @@ What every dynsim_ros node shares: parameters from specs, and ``main()``.
 read-only flag), validates every change with the same rule the core uses,
 and rejects a bad change with a reason while the old value stays in force.
 :func:`run_node` is the console-script ``main()``: a user's mistake at start
-(a bad parameter, an unknown name) is one ``error:`` line and exit status 2;
+(a bad parameter, an unknown name, a params file that cannot be read or
+parsed, a malformed ROS argument) is one ``error:`` line and exit status 2;
 Ctrl-C and SIGTERM end the node cleanly with status 0.
 """
 
 import math
 import os
+import re
 import sys
 
+from dynsim_ros.paramfile import ParamFileError, read_blocks
 from dynsim_ros.params import ParameterError
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 import rclpy
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+import yaml
 
 _ROS_TYPES = {
     'float': ParameterType.PARAMETER_DOUBLE, 'int': ParameterType.PARAMETER_INTEGER,
@@ -184,6 +188,57 @@ def finite(value):
     return isinstance(value, (int, float)) and math.isfinite(value)
 
 
+def _params_files(args):
+    """Return the ``--params-file`` paths among ROS command-line arguments."""
+    paths, ros = [], False
+    for i, arg in enumerate(args):
+        if arg == '--ros-args':
+            ros = True
+        elif arg == '--':
+            ros = False
+        elif ros and arg == '--params-file' and i + 1 < len(args):
+            paths.append(args[i + 1])
+    return paths
+
+
+def _file_problem(path):
+    """Return why ``path`` is not a readable parameters file (one line), or None."""
+    try:
+        read_blocks(path)
+    except ParamFileError as err:
+        return str(err)
+    return None
+
+
+def _unreadable_params_file(args):
+    """
+    Return why a ``--params-file`` in ``args`` cannot be read as YAML at all, or None.
+
+    Such a file makes ``rclpy.init`` fail (rcl logs an error and raises);
+    checking first gives the user one clear line instead.  Only files that
+    cannot be opened or are not YAML are refused here: rcl decides on the rest.
+    """
+    for path in _params_files(args):
+        try:
+            with open(path, encoding='utf-8') as stream:
+                yaml.safe_load(stream)
+        except (OSError, UnicodeDecodeError, yaml.YAMLError):
+            return _file_problem(path) or f"params file '{path}' cannot be read as YAML"
+    return None
+
+
+def _init_failure(err, args):
+    """Return one line saying why ``rclpy.init`` refused the arguments ``args``."""
+    if 'params file' in str(err):
+        for path in _params_files(args):
+            problem = _file_problem(path)
+            if problem is not None:
+                return problem
+    text = ' '.join(str(err).split())
+    text = re.sub(r',? at /\S+:\d+', '', text)
+    return f'invalid ROS arguments: {text}'
+
+
 def run_node(factory, args=None):
     """
     Run one node until Ctrl-C, SIGTERM or shutdown; the body of ``main()``.
@@ -203,7 +258,17 @@ def run_node(factory, args=None):
 
     """
     prog = os.path.basename(sys.argv[0]) or 'dynsim_ros'
-    rclpy.init(args=args)
+    argv = list(sys.argv if args is None else args)
+    problem = _unreadable_params_file(argv)
+    if problem is not None:
+        print(f'{prog}: error: {problem}', file=sys.stderr)
+        return 2
+    try:
+        rclpy.init(args=args)
+    except RuntimeError as err:
+        # rcl refused an argument (a params file it cannot parse, a bad rule).
+        print(f'{prog}: error: {_init_failure(err, argv)}', file=sys.stderr)
+        return 2
     node = None
     status = 0
     try:
