@@ -19,16 +19,25 @@ import numpy as np
 
 #: Longest run :func:`run` accepts, in frames.
 MAX_FRAMES = 10_000_000
+#: A quotient ``duration / step_size`` within this relative tolerance of a whole
+#: number counts as that number (``0.3 / 0.1`` is ``2.9999999999999996``).
+WHOLE_FRAME_RTOL = 1e-9
 
 
 def frame_count(duration, step_size):
     """
-    Return the number of frames of a run: ``round(duration / step_size)``.
+    Return the number of frames of a run: the whole steps in ``duration``.
+
+    The run ends at the last frame time ``n h`` that is not after the
+    duration: ``floor(duration / step_size)`` frames, where a quotient within
+    ``WHOLE_FRAME_RTOL`` of a whole number (a floating-point rounding of an
+    exact multiple) counts as that number.  See :func:`whole_frames`.
 
     Raises
     ------
     ValueError
-        When either is not a finite number > 0 (a ParameterError), or the run is longer than
+        When either is not a finite number > 0 (a ParameterError), the
+        duration is shorter than one step, or the run is longer than
         ``MAX_FRAMES`` frames.
 
     """
@@ -36,11 +45,29 @@ def frame_count(duration, step_size):
         if (isinstance(value, bool) or not isinstance(value, (int, float, np.floating))
                 or not math.isfinite(value) or value <= 0.0):
             raise ParameterError(name, value, 'a finite number > 0 [s]')
-    frames = round(float(duration) / float(step_size))
+    frames, _ = whole_frames(duration, step_size)
+    if frames < 1:
+        raise ParameterError('duration', duration,
+                             f'at least one step_size ({float(step_size):g} s)')
     if frames > MAX_FRAMES:
         raise ValueError(f'duration {duration!r} s / step_size {step_size!r} s = {frames} '
                          f'frames is more than the limit of {MAX_FRAMES}')
     return frames
+
+
+def whole_frames(duration, step_size):
+    """
+    Return ``(frames, exact)``: the whole steps in ``duration`` and whether they fill it.
+
+    ``exact`` is False when the duration is not a whole number of steps
+    (beyond ``WHOLE_FRAME_RTOL``); the run then stops at ``frames * step_size``,
+    before the duration.
+    """
+    ratio = float(duration) / float(step_size)
+    nearest = round(ratio)
+    if abs(ratio - nearest) <= WHOLE_FRAME_RTOL * max(1.0, nearest):
+        return int(nearest), True
+    return int(math.floor(ratio)), False
 
 
 def input_function(model, inputs=None):
@@ -107,7 +134,8 @@ def run(model, integrator, policy_name, step_size, duration, inputs=None):
     step_size : float
         Frame length ``h`` [s].
     duration : float
-        End time [s]; the run has ``round(duration / h)`` frames.
+        End time [s]; the run has the whole frames in it (:func:`frame_count`),
+        so it ends at the last ``t_n`` that is not after ``duration``.
     inputs : dict, optional
         Input name -> callable of time [s]; inputs not given are 0.
 

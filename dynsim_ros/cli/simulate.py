@@ -8,7 +8,9 @@
 The numbers are those of the plant node (same model, integrator, policy and
 stepping code), without ROS.  The CSV has a header ``t``, the state names,
 then the output names not already among the states, and one row per frame
-from ``t = 0`` to the duration, at full float precision.
+from ``t = 0`` to the duration, at full float precision.  A duration that is
+not a whole number of steps ends at the last step before it, with a warning
+on stderr; one shorter than a step is an error.
 
 Parameter precedence, lowest first: built-in defaults, the params file (the
 block whose node name is the plant's, ``PLANT_plant`` or ``PLANT``, merged
@@ -20,7 +22,7 @@ import argparse
 import os
 import sys
 
-from dynsim_ros.offline import frame_count, input_function, run
+from dynsim_ros.offline import frame_count, input_function, run, whole_frames
 from dynsim_ros.paramfile import load_parameters, parse_set
 from dynsim_ros.params import Param
 from dynsim_ros.policies import make_policy, POLICY_NAMES
@@ -165,7 +167,7 @@ def prepare(args):
     -------
     dict
         ``model``, ``integrator``, ``policy`` (name), ``step_size``,
-        ``duration``, ``inputs`` (name -> Signal) and ``warning`` (text or None).
+        ``duration``, ``inputs`` (name -> Signal) and ``warnings`` (texts).
 
     Raises
     ------
@@ -181,7 +183,6 @@ def prepare(args):
     model = make_model(plant, values)
     inputs = parse_inputs(model, args.input)
     input_function(model, inputs)
-    frame_count(settings['duration'], settings['step_size'])
     integrator = make_integrator(settings['integrator'])
     integrator.check(model)
     policy = settings['input_policy']
@@ -189,14 +190,21 @@ def prepare(args):
         make_policy(policy).check(integrator)
     report = check_step(model, integrator, settings['step_size'],
                         allow_unstable=settings['allow_unstable'])
-    warning = None
+    warnings = []
+    frames = frame_count(settings['duration'], settings['step_size'])
+    if not whole_frames(settings['duration'], settings['step_size'])[1]:
+        warnings.append(
+            f"duration {settings['duration']:g} s is not a whole number of "
+            f"{settings['step_size']:g} s steps; the run ends at the last step before it, "
+            f"t = {frames * settings['step_size']:.10g} s")
     if not report.stable:
-        warning = (f"step_size {report.step_size:g} s is unstable for '{integrator.name}' on "
-                   f"'{model.name}' (the largest stable step is {report.max_step:.4g} s); "
-                   'running anyway as allow_unstable is set')
+        warnings.append(
+            f"step_size {report.step_size:g} s is unstable for '{integrator.name}' on "
+            f"'{model.name}' (the largest stable step is {report.max_step:.4g} s); "
+            'running anyway as allow_unstable is set')
     return {'model': model, 'integrator': integrator, 'policy': policy,
             'step_size': settings['step_size'], 'duration': settings['duration'],
-            'inputs': inputs, 'warning': warning}
+            'inputs': inputs, 'warnings': warnings}
 
 
 def csv_lines(model, times, states, outputs):
@@ -233,8 +241,8 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         job = prepare(args)
-        if job['warning']:
-            print(f"{PROG}: warning: {_one_line(job['warning'])}", file=sys.stderr)
+        for warning in job['warnings']:
+            print(f'{PROG}: warning: {_one_line(warning)}', file=sys.stderr)
         times, states, outputs = run(job['model'], job['integrator'], job['policy'],
                                      job['step_size'], job['duration'], job['inputs'])
         stop = _first_nonfinite(times, states)
