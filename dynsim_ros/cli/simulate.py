@@ -62,9 +62,17 @@ DURATION = Param('duration', DEFAULTS['duration'], 'simulated time', unit='s',
                  minimum=0.0, min_exclusive=True)
 
 
+class _Parser(argparse.ArgumentParser):
+    """Argument parser whose usage errors are one ``simulate: error:`` line, like the rest."""
+
+    def error(self, message):
+        """Print one error line (pointing at ``--help``) and exit with status 2."""
+        self.exit(2, f'{self.prog}: error: {_one_line(message)} (see {self.prog} --help)\n')
+
+
 def build_parser():
     """Return the argument parser of ``simulate``."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog=PROG, description='Simulate a dynsim_ros plant offline and write CSV.',
         epilog='Exit status: 0 on success, 2 for a bad argument (one error line).')
     parser.add_argument('plant', metavar='PLANT', choices=PLANTS,
