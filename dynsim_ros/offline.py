@@ -82,6 +82,13 @@ def input_function(model, inputs=None):
         Input name -> callable of time [s] returning a number; inputs not
         given are 0.
 
+    Returns
+    -------
+    callable
+        ``u(t)``; its attribute ``u.before(t)`` is the input just before
+        ``t``, from each function's own ``before`` (see
+        :meth:`dynsim_ros.signals.Signal.before`) where it has one.
+
     Raises
     ------
     ValueError
@@ -99,13 +106,13 @@ def input_function(model, inputs=None):
     functions = [inputs.get(name) for name in names]
     ranges = [model.input_range(name) for name in names]
 
-    def u(t):
-        """Return the input vector at time ``t`` [s]."""
+    def vector(t, left):
+        """Return the input vector at ``t`` (just before it when ``left``)."""
         values = np.zeros(len(names))
         for i, function in enumerate(functions):
             if function is None:
                 continue
-            value = function(t)
+            value = getattr(function, 'before', function)(t) if left else function(t)
             low, high = ranges[i]
             if (isinstance(value, bool) or not isinstance(value, (int, float, np.number))
                     or not math.isfinite(value) or not low <= value <= high):
@@ -115,6 +122,15 @@ def input_function(model, inputs=None):
             values[i] = value
         return values
 
+    def u(t):
+        """Return the input vector at time ``t`` [s]."""
+        return vector(t, False)
+
+    def before(t):
+        """Return the input vector just before ``t`` (each function's ``before``, if any)."""
+        return vector(t, True)
+
+    u.before = before
     return u
 
 

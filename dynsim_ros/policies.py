@@ -15,7 +15,9 @@ with :meth:`InputPolicy.record`, then the integrator calls
   the last two / three frame-start samples, evaluated at ``c``.
 - ``delay``: the input one frame late, linearly interpolated between the
   last two frame-start samples, so every value used is in the past.
-- ``exact`` (offline only): the known input function at ``t_n + c h``.
+- ``exact`` (offline only): the known input function at ``t_n + c h``; a
+  stage at the frame end takes its value just before ``t_n + h``, so a step
+  on the frame grid is not felt by the frame that ends at it.
 """
 
 import numpy as np
@@ -144,10 +146,17 @@ class Exact(InputPolicy):
     """
     Offline only: the known input function sampled at each stage time.
 
+    A stage at the end of the frame (``c = 1``) takes ``function.before(t)``,
+    the input just before ``t``, when the function has that attribute (the
+    offline input functions do): the frame covers ``[t_n, t_n + h)``, so a
+    step at ``t_n + h`` belongs to the next frame, as with the stream
+    policies, and the method keeps its order.
+
     Parameters
     ----------
     function : callable
-        ``function(t)`` returns the input vector at time ``t``.
+        ``function(t)`` returns the input vector at time ``t``; optionally
+        ``function.before(t)`` the input just before ``t``.
 
     """
 
@@ -162,8 +171,12 @@ class Exact(InputPolicy):
         return ()
 
     def input_at(self, c):
-        """Return the input function at ``t_n + c h``."""
-        return np.asarray(self._function(self._t + c * self._h), dtype=float)
+        """Return the input function at ``t_n + c h`` (just before it at the frame end)."""
+        t = self._t + c * self._h
+        before = getattr(self._function, 'before', None)
+        if c >= 1.0 and before is not None:
+            return np.asarray(before(t), dtype=float)
+        return np.asarray(self._function(t), dtype=float)
 
 
 #: Policies a node can use (all but ``exact``), by name.
