@@ -185,7 +185,7 @@ def prepare(args):
 
     """
     from dynsim_ros.integrators import make_integrator
-    from dynsim_ros.integrators.stability import check_step
+    from dynsim_ros.integrators.stability import check_step, format_steps
     from dynsim_ros.models import make_model
     plant, values, settings = resolve(args)
     model = make_model(plant, values)
@@ -206,9 +206,10 @@ def prepare(args):
             f"{settings['step_size']:g} s steps; the run ends at the last step before it, "
             f"t = {frames * settings['step_size']:.10g} s")
     if not report.stable:
+        step, limit = format_steps(report.step_size, report.max_step)
         warnings.append(
-            f"step_size {report.step_size:g} s is unstable for '{integrator.name}' on "
-            f"'{model.name}' (the largest stable step is {report.max_step:.4g} s); "
+            f"step_size {step} s is unstable for '{integrator.name}' on "
+            f"'{model.name}' (the largest stable step is {limit} s); "
             'running anyway as allow_unstable is set')
     return {'model': model, 'integrator': integrator, 'policy': policy,
             'step_size': settings['step_size'], 'duration': settings['duration'],

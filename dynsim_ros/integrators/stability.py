@@ -90,11 +90,27 @@ class StabilityReport:
         """Return the explanation of an unstable step (as raised), or '' when stable."""
         if self.stable:
             return ''
-        return (f"step_size {self.step_size:g} s is unstable for '{self.integrator}' on "
+        step, limit = format_steps(self.step_size, self.max_step)
+        return (f"step_size {step} s is unstable for '{self.integrator}' on "
                 f"'{self.model}' (limiting eigenvalue "
                 f'{_format_eigenvalue(self.limiting_eigenvalue)} 1/s); the largest stable '
-                f'step is {self.max_step:.4g} s; choose a smaller step_size, another '
+                f'step is {limit} s; choose a smaller step_size, another '
                 'integrator, or allow_unstable')
+
+
+def format_steps(step_size, max_step):
+    """
+    Return ``step_size`` and ``max_step`` as text, with enough digits to tell them apart.
+
+    Four significant digits at least (``2401`` and ``2400``); more when those
+    print alike, as a step just beyond the limit would (``2400 s`` is unstable
+    for Euler on a ``tau = 1199.9998 s`` tank: its limit is ``2399.9995``).
+    """
+    for digits in range(4, 18):
+        texts = (f'{step_size:.{max(digits, 6)}g}', f'{max_step:.{digits}g}')
+        if step_size == max_step or float(texts[0]) != float(texts[1]):
+            break
+    return texts
 
 
 def spectral_radius(integrator, z):
