@@ -190,14 +190,15 @@ def prepare(args):
     plant, values, settings = resolve(args)
     model = make_model(plant, values)
     inputs = parse_inputs(model, args.input)
-    input_function(model, inputs)
+    u0 = input_function(model, inputs)(0.0)
     integrator = make_integrator(settings['integrator'])
     integrator.check(model)
     policy = settings['input_policy']
     if policy != 'exact':
         make_policy(policy).check(integrator)
+    # A nonlinear plant is judged about its start: initial state, inputs at t = 0.
     report = check_step(model, integrator, settings['step_size'],
-                        allow_unstable=settings['allow_unstable'])
+                        allow_unstable=settings['allow_unstable'], u=u0)
     warnings = []
     frames = frame_count(settings['duration'], settings['step_size'])
     if not whole_frames(settings['duration'], settings['step_size'])[1]:
