@@ -11,7 +11,8 @@ The method is exact whatever the step size when the input really is held
 (a sampled-data plant): its ``order`` is ``math.inf``.  With an input that
 varies within the frame its error is that of holding the frame-start
 sample, first order.  It samples its input at the frame start only (stage
-time 0) and is real-time compatible.  It is stable whenever the plant is:
+time 0) and is real-time compatible.  ``scipy.linalg`` is imported on first
+use only, so importing the integrator registry stays fast.  It is stable whenever the plant is:
 the amplification factors are ``exp(lambda T)``.
 """
 
@@ -19,7 +20,6 @@ import math
 
 from dynsim_ros.integrators.base import Integrator, IntegratorError
 import numpy as np
-from scipy.linalg import expm
 
 
 class ZeroOrderHold(Integrator):
@@ -52,6 +52,9 @@ class ZeroOrderHold(Integrator):
         """
         cache = self._cache
         if cache is None or cache[0] is not model or cache[1] != h:
+            # Imported here: scipy.linalg takes 0.3 s to load, which every
+            # plant node and simulate run paid at start-up, zoh or not.
+            from scipy.linalg import expm
             a, b = (np.asarray(m, dtype=float) for m in model.matrices()[:2])
             n, m = b.shape
             augmented = np.zeros((n + m, n + m))
