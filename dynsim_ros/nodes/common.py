@@ -188,9 +188,10 @@ def finite(value):
     return isinstance(value, (int, float)) and math.isfinite(value)
 
 
-def _params_files(args):
+def params_files(args):
     """Return the ``--params-file`` paths among ROS command-line arguments."""
     paths, ros = [], False
+    args = list(args or ())
     for i, arg in enumerate(args):
         if arg == '--ros-args':
             ros = True
@@ -218,7 +219,7 @@ def _unreadable_params_file(args):
     checking first gives the user one clear line instead.  Only files that
     cannot be opened or are not YAML are refused here: rcl decides on the rest.
     """
-    for path in _params_files(args):
+    for path in params_files(args):
         try:
             with open(path, encoding='utf-8') as stream:
                 yaml.safe_load(stream)
@@ -230,7 +231,7 @@ def _unreadable_params_file(args):
 def _init_failure(err, args):
     """Return one line saying why ``rclpy.init`` refused the arguments ``args``."""
     if 'params file' in str(err):
-        for path in _params_files(args):
+        for path in params_files(args):
             problem = _file_problem(path)
             if problem is not None:
                 return problem

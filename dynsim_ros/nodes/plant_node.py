@@ -137,7 +137,7 @@ from dynsim_ros.integrators import INTEGRATORS, make_integrator
 from dynsim_ros.integrators.stability import check_step
 from dynsim_ros.models import MODELS
 from dynsim_ros.nodes.common import (
-    ParameterBinding, refuse_unknown_overrides, run_node, StartupError)
+    ParameterBinding, params_files, refuse_unknown_overrides, run_node, StartupError)
 from dynsim_ros.nodes.plant_diagnostics import diagnostic_array
 from dynsim_ros.paramfile import ParamFileError, read_blocks
 from dynsim_ros.params import Param, ParameterError
@@ -216,20 +216,6 @@ def _names(model):
 def _labelled(model, names):
     """Return ``names`` joined by commas, each with its SI unit, e.g. ``level [m]``."""
     return ', '.join(f'{n} [{model.unit(n)}]' if model.unit(n) else n for n in names)
-
-
-def _param_files(args):
-    """Return the ``--params-file`` paths in ROS command-line arguments."""
-    paths, ros = [], False
-    args = list(args or ())
-    for i, arg in enumerate(args):
-        if arg == '--ros-args':
-            ros = True
-        elif arg == '--':
-            ros = False
-        elif ros and arg == '--params-file' and i + 1 < len(args):
-            paths.append(args[i + 1])
-    return paths
 
 
 class PlantNode(Node):
@@ -327,7 +313,7 @@ class PlantNode(Node):
             args = list(sys.argv[1:]) + args
         overrides = self._parameter_overrides
         extra = {}
-        for path in _param_files(args):
+        for path in params_files(args):
             try:
                 blocks = read_blocks(path)
             except ParamFileError:
