@@ -11,14 +11,32 @@ os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
-INSTALL = REPO / 'install' / 'dynsim_ros'
+
+
+def _install_prefix():
+    """
+    Return the install prefix of dynsim_ros.
+
+    The ament index knows it once an install space is sourced (this repo's
+    ``install/`` via scripts/env.sh, or a colcon workspace's); otherwise this
+    repo's own ``install/dynsim_ros``.
+    """
+    try:
+        from ament_index_python.packages import get_package_prefix
+        return pathlib.Path(get_package_prefix('dynsim_ros'))
+    except (ImportError, LookupError, ValueError):
+        return REPO / 'install' / 'dynsim_ros'
+
+
+INSTALL = _install_prefix()
 
 
 def installed(name):
     """Return the path of an installed console script, failing loudly if absent."""
     path = INSTALL / 'lib' / 'dynsim_ros' / name
     if not path.exists():
-        pytest.fail(f'{path} is missing: run scripts/setup.sh (colcon build) first')
+        pytest.fail(f'{path} is missing: run scripts/setup.sh (or colcon build and source '
+                    'the install space) first')
     return str(path)
 
 
