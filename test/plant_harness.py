@@ -33,6 +33,22 @@ def stamp_ns(stamp):
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
+def spin_until(executor, condition, timeout, what='condition', step=0.01):
+    """Spin ``executor`` until ``condition()`` holds; fail after ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f'timed out waiting for {what}')
+        executor.spin_once(timeout_sec=step)
+
+
+def spin_for(executor, seconds, step=0.01):
+    """Spin ``executor`` for ``seconds`` of wall time."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=step)
+
+
 class Harness:
     """
     A plant node under a test-controlled clock, with a driver node.
@@ -94,17 +110,11 @@ class Harness:
 
     def spin_until(self, condition, timeout=10.0, what='condition'):
         """Spin both nodes until ``condition()`` holds; fail after ``timeout`` s."""
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if time.monotonic() > deadline:
-                raise AssertionError(f'timed out waiting for {what}')
-            self.executor.spin_once(timeout_sec=0.01)
+        spin_until(self.executor, condition, timeout, what, step=0.01)
 
     def spin_for(self, seconds):
         """Spin both nodes for ``seconds`` of wall time."""
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
+        spin_for(self.executor, seconds, step=0.01)
 
     def set_clock(self, ns):
         """Publish ``/clock`` = ``ns`` and wait until the plant's clock reads it."""

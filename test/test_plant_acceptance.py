@@ -39,7 +39,7 @@ from conftest import installed, share
 from diagnostic_msgs.msg import DiagnosticArray
 from dynsim_ros.models import MODELS
 import numpy as np
-from plant_harness import stamp_ns
+from plant_harness import spin_for, spin_until, stamp_ns
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -203,17 +203,11 @@ class Shell:
 
     def spin_for(self, seconds):
         """Spin for ``seconds`` of wall time."""
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.005)
+        spin_for(self.executor, seconds, step=0.005)
 
     def spin_until(self, condition, timeout=20.0, what='condition'):
         """Spin until ``condition()`` holds; fail after ``timeout`` s."""
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if time.monotonic() > deadline:
-                raise AssertionError(f'timed out waiting for {what}')
-            self.executor.spin_once(timeout_sec=0.005)
+        spin_until(self.executor, condition, timeout, what, step=0.005)
 
     def wait(self, futures, what):
         """Wait for every future; return their results."""

@@ -13,7 +13,7 @@ import subprocess
 import time
 
 from conftest import installed, share
-from plant_harness import stamp_ns
+from plant_harness import spin_for, spin_until, stamp_ns
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -73,17 +73,11 @@ class Client:
 
     def spin_until(self, condition, timeout=15.0, what='condition'):
         """Spin until ``condition()``; fail after ``timeout`` s."""
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if time.monotonic() > deadline:
-                raise AssertionError(f'timed out waiting for {what}')
-            self.executor.spin_once(timeout_sec=0.01)
+        spin_until(self.executor, condition, timeout, what, step=0.01)
 
     def spin_for(self, seconds):
         """Spin for ``seconds``."""
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
+        spin_for(self.executor, seconds, step=0.01)
 
     def connected(self):
         """Return whether the plant's topics and services are matched."""

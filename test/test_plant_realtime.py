@@ -12,7 +12,7 @@ import time
 
 from conftest import installed
 from diagnostic_msgs.msg import DiagnosticArray
-from plant_harness import stamp_ns
+from plant_harness import spin_for, spin_until, stamp_ns
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -62,17 +62,11 @@ class Listener:
 
     def spin_for(self, seconds):
         """Spin for ``seconds`` of wall time."""
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.005)
+        spin_for(self.executor, seconds, step=0.005)
 
     def spin_until(self, condition, timeout=15.0, what='condition'):
         """Spin until ``condition()``; fail after ``timeout`` s."""
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if time.monotonic() > deadline:
-                raise AssertionError(f'timed out waiting for {what}')
-            self.executor.spin_once(timeout_sec=0.005)
+        spin_until(self.executor, condition, timeout, what, step=0.005)
 
     def close(self):
         """Destroy the node."""
