@@ -156,30 +156,27 @@ class ControllerNode(Node):
 
     # Topics -----------------------------------------------------------------
 
+    def _accept(self, kind, value):
+        """Return whether a ``kind`` sample is finite; count and warn about one that is not."""
+        if finite(value):
+            return True
+        key = f'rejected_{kind}s'
+        self.counts[key] += 1
+        self.get_logger().warning(
+            f'ignoring non-finite {kind} {value!r} ({self.counts[key]} so far)',
+            throttle_duration_sec=_WARN_PERIOD)
+        return False
+
     def _on_measurement(self, msg):
         """Keep the latest finite measurement and when it arrived."""
-        if not finite(msg.data):
-            self.counts['rejected_measurements'] += 1
-            self.get_logger().warning(
-                f'ignoring non-finite measurement {msg.data!r} '
-                f"({self.counts['rejected_measurements']} so far)",
-                throttle_duration_sec=_WARN_PERIOD)
-            return
-        self._measurement = msg.data
-        self._measurement_time = self.get_clock().now()
+        if self._accept('measurement', msg.data):
+            self._measurement = msg.data
+            self._measurement_time = self.get_clock().now()
 
     def _on_setpoint(self, msg):
         """Keep the latest finite setpoint (ignored while a profile is in use)."""
-        if self._profile is not None:
-            return
-        if not finite(msg.data):
-            self.counts['rejected_setpoints'] += 1
-            self.get_logger().warning(
-                f'ignoring non-finite setpoint {msg.data!r} '
-                f"({self.counts['rejected_setpoints']} so far)",
-                throttle_duration_sec=_WARN_PERIOD)
-            return
-        self._topic_setpoint = msg.data
+        if self._profile is None and self._accept('setpoint', msg.data):
+            self._topic_setpoint = msg.data
 
     # Sampling ---------------------------------------------------------------
 
