@@ -7,14 +7,14 @@ analytic solutions written out here; never values from the code under test.
 
 import math
 
-from dynsim_ros.integrators import make_integrator
 from dynsim_ros.models.base import Model
 from dynsim_ros.models.lti import LTI
 from dynsim_ros.models.table import Table
 from dynsim_ros.models.tank import Tank
-from dynsim_ros.params import Param
-from dynsim_ros.policies import make_policy
-from dynsim_ros.simulation import Simulation
+from dynsim_ros.numerics.integrators import make_integrator
+from dynsim_ros.numerics.policies import make_policy
+from dynsim_ros.numerics.simulation import Simulation
+from dynsim_ros.settings.params import Param
 import numpy as np
 import pytest
 

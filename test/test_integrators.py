@@ -2,10 +2,10 @@
 
 import math
 
-from dynsim_ros.integrators import IntegratorError, INTEGRATORS, make_integrator
 from dynsim_ros.models.base import Model
-from dynsim_ros.policies import make_policy
-from dynsim_ros.simulation import Simulation
+from dynsim_ros.numerics.integrators import IntegratorError, INTEGRATORS, make_integrator
+from dynsim_ros.numerics.policies import make_policy
+from dynsim_ros.numerics.simulation import Simulation
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp

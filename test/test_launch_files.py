@@ -92,7 +92,7 @@ def test_launch_file_is_installed(name):
 
 def test_config_keys_select_the_launched_nodes():
     """Every node of a launch file has a block keyed by its fully qualified name."""
-    from dynsim_ros.paramfile import read_blocks
+    from dynsim_ros.settings.paramfile import read_blocks
     for name in SCENARIO_NAMES:
         _, nodes = _parse(name)
         keys = {key for key, _ in read_blocks(share('config', f'scenario_{name}.yaml'))}

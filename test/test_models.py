@@ -8,16 +8,16 @@ functions, closed-form responses) or computed independently with scipy.
 import math
 import pathlib
 
-from dynsim_ros.integrators import IntegratorError, make_integrator
 from dynsim_ros.models import make_model, MODELS
 from dynsim_ros.models.aircraft_pitch import AircraftPitch
 from dynsim_ros.models.lti import LTI
 from dynsim_ros.models.table import Table
 from dynsim_ros.models.tank import Tank
 from dynsim_ros.models.two_tank import TwoTank
-from dynsim_ros.params import ParameterError
-from dynsim_ros.policies import make_policy
-from dynsim_ros.simulation import Simulation
+from dynsim_ros.numerics.integrators import IntegratorError, make_integrator
+from dynsim_ros.numerics.policies import make_policy
+from dynsim_ros.numerics.simulation import Simulation
+from dynsim_ros.settings.params import ParameterError
 import numpy as np
 import pytest
 from scipy import linalg, signal

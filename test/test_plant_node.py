@@ -5,14 +5,14 @@ Each plant runs in-process with ``use_sim_time``; the test publishes
 ``/clock`` one frame at a time and changes the inputs only between frames
 (after the clock has passed every sample time of the frame), waiting each
 time until the node has the new value.  The reference is
-:func:`dynsim_ros.offline.run` with the same integrator, step size, policy
+:func:`dynsim_ros.numerics.open_loop.run` with the same integrator, step size, policy
 and piecewise-constant input sequence.
 """
 
 import math
 
-from dynsim_ros import offline
 from dynsim_ros.models import make_model
+from dynsim_ros.numerics import open_loop
 import numpy as np
 from plant_harness import Harness, T0
 import pytest
@@ -97,14 +97,14 @@ def test_trajectory_equals_offline(plant, params, integrator, policy, h, inputs)
                            what='every value topic')
         model = make_model(plant, params)
         functions = {name: piecewise(changes, h) for name, changes in inputs.items()}
-        t, states, outputs = offline.run(model, integrator, policy, h, FRAMES * h, functions)
+        t, states, outputs = open_loop.run(model, integrator, policy, h, FRAMES * h, functions)
         h_ns = round(h * 1e9)
         assert harness.stamps() == [T0 + k * h_ns for k in range(FRAMES + 1)]
         got = np.array(harness.positions())
         assert got.shape == states.shape
         np.testing.assert_allclose(got, states, rtol=0, atol=1e-12)
         assert np.abs(states[-1] - states[0]).max() > 1e-6, 'the test input moved nothing'
-        u = offline.input_function(model, functions)
+        u = open_loop.input_function(model, functions)
         velocity = np.array([list(m.velocity) for m in harness.states])
         expected = np.array([model.f(t[k], states[k], u(t[k])) for k in range(FRAMES + 1)])
         np.testing.assert_allclose(velocity, expected, rtol=0, atol=1e-12)

@@ -32,11 +32,11 @@ adds, giving order min(p, k).
 
 import math
 
-from dynsim_ros.integrators import make_integrator
 from dynsim_ros.models.tank import Tank
-from dynsim_ros.offline import run
-from dynsim_ros.policies import make_policy, POLICY_NAMES, PolicyError
-from dynsim_ros.simulation import Simulation
+from dynsim_ros.numerics.integrators import make_integrator
+from dynsim_ros.numerics.open_loop import run
+from dynsim_ros.numerics.policies import make_policy, POLICY_NAMES, PolicyError
+from dynsim_ros.numerics.simulation import Simulation
 import numpy as np
 import pytest
 

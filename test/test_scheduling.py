@@ -8,10 +8,10 @@ wake-up in real time, the rest are dropped by moving the anchor.
 
 import math
 
-from dynsim_ros.input_stream import InputStream
-from dynsim_ros.plant_health import assess, ERROR, OK, PAUSED, RUNNING, WARN
-from dynsim_ros.scheduling import Due, FrameScheduler
-from dynsim_ros.timing_stats import TimingStats, Window
+from dynsim_ros.runtime.input_stream import InputStream
+from dynsim_ros.runtime.plant_health import assess, ERROR, OK, PAUSED, RUNNING, WARN
+from dynsim_ros.runtime.scheduling import Due, FrameScheduler
+from dynsim_ros.runtime.timing_stats import TimingStats, Window
 import numpy as np
 import pytest
 

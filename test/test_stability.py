@@ -2,10 +2,10 @@
 
 import math
 
-from dynsim_ros.integrators import make_integrator
-from dynsim_ros.integrators.stability import (
-    check_step, max_stable_step, StabilityError, StabilityReport)
 from dynsim_ros.models.base import Model
+from dynsim_ros.numerics.integrators import make_integrator
+from dynsim_ros.numerics.integrators.stability import (
+    check_step, max_stable_step, StabilityError, StabilityReport)
 import numpy as np
 import pytest
 

@@ -36,7 +36,7 @@ from dynsim_ros.loop import offline
 from dynsim_ros.loop.evaluation import evaluate, EvaluationError
 from dynsim_ros.loop.report import format_report, format_summary
 from dynsim_ros.loop.scenario import load_scenario, SCENARIO_NAMES, ScenarioError
-from dynsim_ros.params import ParameterError
+from dynsim_ros.settings.params import ParameterError
 
 OK, SPEC_FAILED, CONFIG_ERROR, UNHEALTHY, INTERRUPTED = 0, 1, 2, 3, 130
 

@@ -22,11 +22,11 @@ import argparse
 import os
 import sys
 
-from dynsim_ros.offline import frame_count, input_function, run, whole_frames
-from dynsim_ros.paramfile import load_parameters, parse_set
-from dynsim_ros.params import Param
-from dynsim_ros.policies import make_policy, POLICY_NAMES
-from dynsim_ros.signals import FORMS, Signal
+from dynsim_ros.numerics.open_loop import frame_count, input_function, run, whole_frames
+from dynsim_ros.numerics.policies import make_policy, POLICY_NAMES
+from dynsim_ros.numerics.signals import FORMS, Signal
+from dynsim_ros.settings.paramfile import load_parameters, parse_set
+from dynsim_ros.settings.params import Param
 import numpy as np
 
 PROG = 'simulate'
@@ -44,7 +44,7 @@ IGNORED = ('publish_every', 'input_timeout', 'failsafe_inputs', 'max_catch_up_fr
 
 def _settings():
     """Return the specs of the run settings that a params file or ``--set`` may give."""
-    from dynsim_ros.integrators import INTEGRATORS
+    from dynsim_ros.numerics.integrators import INTEGRATORS
     return {spec.name: spec for spec in (
         Param('integrator', DEFAULTS['integrator'], 'integration method', kind='str',
               choices=tuple(INTEGRATORS)),
@@ -184,8 +184,8 @@ def prepare(args):
         StabilityError and ParamFileError are all ValueErrors).
 
     """
-    from dynsim_ros.integrators import make_integrator
-    from dynsim_ros.integrators.stability import check_step, format_steps
+    from dynsim_ros.numerics.integrators import make_integrator
+    from dynsim_ros.numerics.integrators.stability import check_step, format_steps
     from dynsim_ros.models import make_model
     plant, values, settings = resolve(args)
     model = make_model(plant, values)

@@ -49,7 +49,7 @@ def make_controller(type, values=None):  # noqa: A002 (the name the node paramet
     ------
     ValueError
         For an unknown type; the message lists the valid types.
-    dynsim_ros.params.ParameterError
+    dynsim_ros.settings.params.ParameterError
         For a bad parameter.
 
     """

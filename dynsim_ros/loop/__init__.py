@@ -8,7 +8,7 @@ Closed-loop scenarios: configuration, offline runner, online runner, report.
   ROS, as fast as possible, with a stated transport model.
 - :mod:`dynsim_ros.loop.online`: the nodes as processes in real time,
   recorded over topics; real-time health and latencies (imports rclpy).
-- :mod:`dynsim_ros.loop.record`: the recorded signals of a run.
+- :mod:`dynsim_ros.loop.traces`: the recorded signals of a run.
 - :mod:`dynsim_ros.loop.evaluation`: step metrics and requirement verdicts.
 - :mod:`dynsim_ros.loop.report`: the text report.
 

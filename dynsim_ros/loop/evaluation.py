@@ -135,7 +135,7 @@ def evaluate(scenario, trace, passive_peak=None):
     ----------
     scenario : dynsim_ros.loop.scenario.Scenario
         Gives the step, the window, the settling band and the requirements.
-    trace : dynsim_ros.loop.record.Trace
+    trace : dynsim_ros.loop.traces.Trace
         The recorded run.
     passive_peak : float, optional
         Peak ``|output|`` of the passive plant, for a disturbance scenario.

@@ -1,7 +1,7 @@
 """
 The closed loop of a scenario without ROS, as fast as it can run.
 
-The same core objects as the nodes (a :class:`dynsim_ros.simulation.Simulation`
+The same core objects as the nodes (a :class:`dynsim_ros.numerics.simulation.Simulation`
 of the plant with the node's integrator, input policy and step, a
 :class:`dynsim_ros.sensors.SensorModel`, the controller object, the same
 signal profiles) are stepped on the plant's frame grid ``t_n = n h``.  The
@@ -40,15 +40,15 @@ range is ignored (the previous one stays), as the plant node does.
 import math
 
 from dynsim_ros.control import controller_class
-from dynsim_ros.integrators import make_integrator
-from dynsim_ros.integrators.stability import check_step
-from dynsim_ros.loop.record import Series, Trace
+from dynsim_ros.loop.traces import Series, Trace
 from dynsim_ros.metrics import peak_abs
 from dynsim_ros.models import MODELS
-from dynsim_ros.policies import make_policy
+from dynsim_ros.numerics.integrators import make_integrator
+from dynsim_ros.numerics.integrators.stability import check_step
+from dynsim_ros.numerics.policies import make_policy
+from dynsim_ros.numerics.signals import Signal
+from dynsim_ros.numerics.simulation import Simulation
 from dynsim_ros.sensors.sensor_model import SensorModel
-from dynsim_ros.signals import Signal
-from dynsim_ros.simulation import Simulation
 import numpy as np
 
 #: Transport models of the offline loop.

@@ -84,7 +84,7 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from dynsim_ros.loop.record import Series, Trace
+from dynsim_ros.loop.traces import Series, Trace
 from dynsim_ros.models import MODELS
 import numpy as np
 import rclpy

@@ -145,7 +145,7 @@ def format_report(scenario, trace, evaluation, health=None):
     ----------
     scenario : dynsim_ros.loop.scenario.Scenario
         The scenario.
-    trace : dynsim_ros.loop.record.Trace
+    trace : dynsim_ros.loop.traces.Trace
         The run's signals (for its mode and note).
     evaluation : dynsim_ros.loop.evaluation.Evaluation
         Metrics and verdicts.

@@ -4,7 +4,7 @@ A closed-loop scenario: which nodes run, how they are wired, what is judged.
 A scenario is one ROS 2 parameters file, ``config/scenario_<name>.yaml``,
 installed to ``share/dynsim_ros/config``.  It has one block per node keyed
 by the node's fully qualified name in the scenario's namespace
-(``/<name>/<node>``; rcl and :mod:`dynsim_ros.paramfile` both accept it, and
+(``/<name>/<node>``; rcl and :mod:`dynsim_ros.settings.paramfile` both accept it, and
 so is ``/**/<node>`` in a user's extra file) and a block ``dynsim_loop``
 that no node has, with the runner's own settings:
 
@@ -48,10 +48,10 @@ import pathlib
 
 from dynsim_ros.control import controller_class
 from dynsim_ros.models import MODELS
-from dynsim_ros.paramfile import matches, ParamFileError, read_blocks
-from dynsim_ros.params import ParameterError
+from dynsim_ros.numerics.signals import Signal
 from dynsim_ros.sensors.sensor_model import SensorModel
-from dynsim_ros.signals import Signal
+from dynsim_ros.settings.paramfile import matches, ParamFileError, read_blocks
+from dynsim_ros.settings.params import ParameterError
 
 #: The scenarios shipped with the package, in the order ``loop all`` runs them.
 SCENARIO_NAMES = ('tank', 'table', 'aircraft_pitch')
@@ -332,7 +332,7 @@ def node_parameters(blocks, fqn):
     """
     Return the parameters that the blocks of one file give the node ``fqn``.
 
-    Unlike :func:`dynsim_ros.paramfile.select` there is no fallback to the
+    Unlike :func:`dynsim_ros.settings.paramfile.select` there is no fallback to the
     first block: a node that no key selects gets nothing, as with rcl.
     """
     chosen = [(key, params) for key, params in blocks

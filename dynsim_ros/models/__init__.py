@@ -25,7 +25,7 @@ def make_model(name, values=None):
     ------
     ValueError
         For an unknown name; the message lists the valid names.
-    dynsim_ros.params.ParameterError
+    dynsim_ros.settings.params.ParameterError
         For a bad parameter.
 
     """

@@ -27,7 +27,7 @@ and :meth:`AircraftPitch.matrices` gives ``A, B, C, D``.
 import math
 
 from dynsim_ros.models.base import Model
-from dynsim_ros.params import Param, ParameterError
+from dynsim_ros.settings.params import Param, ParameterError
 import numpy as np
 
 _AIRFRAME_A = (-0.313, 56.7, 0.0,

@@ -20,7 +20,7 @@ set of names needs only ``a``, ``b`` and ``c``.
 import re
 
 from dynsim_ros.models.base import Model
-from dynsim_ros.params import Param, ParameterError
+from dynsim_ros.settings.params import Param, ParameterError
 import numpy as np
 
 _NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*\Z')

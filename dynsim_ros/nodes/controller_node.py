@@ -32,8 +32,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from dynsim_ros.control import controller_class, CONTROLLER_TYPES
 from dynsim_ros.nodes.common import (
     finite, ParameterBinding, refuse_unknown_overrides, run_node)
-from dynsim_ros.params import Param, ParameterError
-from dynsim_ros.signals import FORMS, Signal
+from dynsim_ros.numerics.signals import FORMS, Signal
+from dynsim_ros.settings.params import Param, ParameterError
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Float64

@@ -24,7 +24,7 @@ ranges and units; ``initial_*`` changes apply at the next reset), plus:
   step and timer period (100 Hz suits the plants' time constants of 0.1 s
   and more); clock stamps use it rounded to whole nanoseconds.
 - ``input_policy`` (``hold``): how stage inputs are made from the samples
-  (see :mod:`dynsim_ros.policies`).
+  (see :mod:`dynsim_ros.numerics.policies`).
 - ``publish_every`` [frames] (1): publish frames 0, k, 2k, ... only.
 - ``input_timeout`` [s] (0 = never stale): an input older than this takes
   its failsafe value.
@@ -34,7 +34,7 @@ ranges and units; ``initial_*`` changes apply at the next reset), plus:
   time before the plant slips (10 frames = 0.1 s at the default step: a
   hiccup is absorbed, a long stall does not cause a long burst).
 - ``allow_unstable`` (false): with false a step size that is unstable for
-  the integrator on the plant (:mod:`dynsim_ros.integrators.stability`)
+  the integrator on the plant (:mod:`dynsim_ros.numerics.integrators.stability`)
   refuses to start, and such a change is rejected.
 - ``diagnostics_period`` [s] (1.0, read-only): wall-clock period of the
   diagnostics.
@@ -74,7 +74,7 @@ whose queue is as deep; inputs and diagnostics keep the last 10.
 Real-time behaviour
 -------------------
 Frame ``n`` (model time ``n h`` from 0, as offline) is stamped and due at
-``anchor + n h`` on the node clock (:mod:`dynsim_ros.scheduling`).  A timer
+``anchor + n h`` on the node clock (:mod:`dynsim_ros.runtime.scheduling`).  A timer
 with period ``h`` wakes the node; it runs every frame due by ``clock.now()``
 (catch-up), at most ``max_catch_up_frames``, beyond which it slips (the
 anchor moves forward, counted).  The anchor is the first clock reading,
@@ -90,7 +90,7 @@ by then (no sub-frame timer, no timer jitter in the samples), and it
 finishes the step at the first wake-up after the last sample time: in real
 time the next frame's tick, so ``x_{n+1}`` is published one step's compute
 time after ``t_{n+1}``.  Either way the numbers equal
-:func:`dynsim_ros.offline.run` for an input that changes at frame
+:func:`dynsim_ros.numerics.open_loop.run` for an input that changes at frame
 boundaries (under a simulated clock: once the clock has passed the frame's
 last sample time).
 
@@ -121,7 +121,7 @@ wake-ups), ``compute_mean``, ``compute_max`` [s] per frame (last 1000),
 ``real_time_factor`` (simulated seconds per clock second over the last
 window), ``input_age.<input>`` [s] (``n/a`` before the first sample),
 ``input_stale.<input>``, ``input_rejected.<input>``, ``model_health``,
-``fault``.  Levels and thresholds: :mod:`dynsim_ros.plant_health`
+``fault``.  Levels and thresholds: :mod:`dynsim_ros.runtime.plant_health`
 (ERROR: fault state; WARN: a stale input, a slip or backward clock jump in
 the last window, real-time factor off 1 by more than 5 %).
 
@@ -132,20 +132,20 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from dynsim_ros.input_stream import InputStream
-from dynsim_ros.integrators import INTEGRATORS, make_integrator
-from dynsim_ros.integrators.stability import check_step
 from dynsim_ros.models import MODELS
 from dynsim_ros.nodes.common import (
     ParameterBinding, params_files, refuse_unknown_overrides, run_node, StartupError)
-from dynsim_ros.nodes.plant_diagnostics import diagnostic_array
-from dynsim_ros.paramfile import ParamFileError, read_blocks
-from dynsim_ros.params import Param, ParameterError
-from dynsim_ros.plant_health import assess, FAULT, PAUSED, RUNNING, WAITING
-from dynsim_ros.policies import make_policy, STREAM_POLICIES
-from dynsim_ros.scheduling import FrameScheduler
-from dynsim_ros.simulation import Simulation
-from dynsim_ros.timing_stats import TimingStats
+from dynsim_ros.nodes.diagnostics import diagnostic_array
+from dynsim_ros.numerics.integrators import INTEGRATORS, make_integrator
+from dynsim_ros.numerics.integrators.stability import check_step
+from dynsim_ros.numerics.policies import make_policy, STREAM_POLICIES
+from dynsim_ros.numerics.simulation import Simulation
+from dynsim_ros.runtime.input_stream import InputStream
+from dynsim_ros.runtime.plant_health import assess, FAULT, PAUSED, RUNNING, WAITING
+from dynsim_ros.runtime.scheduling import FrameScheduler
+from dynsim_ros.runtime.timing_stats import TimingStats
+from dynsim_ros.settings.paramfile import ParamFileError, read_blocks
+from dynsim_ros.settings.params import Param, ParameterError
 import numpy as np
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
@@ -434,7 +434,7 @@ class PlantNode(Node):
 
     @property
     def inputs(self):
-        """Return the node's :class:`dynsim_ros.input_stream.InputStream` (read it only)."""
+        """Return the node's :class:`~dynsim_ros.runtime.input_stream.InputStream` (read only)."""
         return self._inputs
 
     @property
@@ -459,7 +459,7 @@ class PlantNode(Node):
 
     @property
     def simulation(self):
-        """Return the node's :class:`dynsim_ros.simulation.Simulation` (read it only)."""
+        """Return the node's :class:`dynsim_ros.numerics.simulation.Simulation` (read it only)."""
         return self._sim
 
     # ------------------------------------------------------------------ frames

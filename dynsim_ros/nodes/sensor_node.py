@@ -38,8 +38,8 @@ or SIGTERM end the node with status 0.
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from dynsim_ros.nodes.common import (
     finite, ParameterBinding, refuse_unknown_overrides, run_node)
-from dynsim_ros.params import Param
 from dynsim_ros.sensors import SensorModel
+from dynsim_ros.settings.params import Param
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Float64

@@ -10,7 +10,7 @@ reports ``y(k) = x(k)``.  The parts act in this order:
 1. **Lag and gain** (Klee & Allen, section 2.5): ``taus xs' + xs = Ks x``
    with ``Ks`` = ``gain`` and ``taus`` = ``time_constant``.  The lag is a
    :class:`SensorLag` model stepped by the core's
-   :class:`dynsim_ros.simulation.Simulation` over one ``sample_time`` per
+   :class:`dynsim_ros.numerics.simulation.Simulation` over one ``sample_time`` per
    sample with the ``hold`` input policy and the chosen ``integrator``
    (default ``zoh``, exact for a held input on this linear lag).  The sample
    ``x(k)`` is taken as the true value over the interval that ends at
@@ -56,12 +56,12 @@ refuses them); the others can.
 import collections
 import math
 
-from dynsim_ros.integrators import INTEGRATORS, make_integrator
-from dynsim_ros.integrators.stability import ray_limit
 from dynsim_ros.models.base import Model
-from dynsim_ros.params import Param, ParameterError, validate_all
-from dynsim_ros.policies import make_policy
-from dynsim_ros.simulation import Simulation
+from dynsim_ros.numerics.integrators import INTEGRATORS, make_integrator
+from dynsim_ros.numerics.integrators.stability import ray_limit
+from dynsim_ros.numerics.policies import make_policy
+from dynsim_ros.numerics.simulation import Simulation
+from dynsim_ros.settings.params import Param, ParameterError, validate_all
 import numpy as np
 
 #: "No limit" for ``min_value`` and ``max_value`` (ROS doubles must be finite).
@@ -123,7 +123,7 @@ class SensorModel:
 
     Raises
     ------
-    dynsim_ros.params.ParameterError
+    dynsim_ros.settings.params.ParameterError
         For an unknown parameter, a value that is not allowed, or a
         combination that is not (``min_value >= max_value``, a ``delay`` that
         is not a whole number of samples, an integrator unstable on the lag).
@@ -183,7 +183,7 @@ class SensorModel:
 
         Raises
         ------
-        dynsim_ros.params.ParameterError
+        dynsim_ros.settings.params.ParameterError
             As for the constructor.
 
         """
@@ -203,7 +203,7 @@ class SensorModel:
 
         Raises
         ------
-        dynsim_ros.params.ParameterError
+        dynsim_ros.settings.params.ParameterError
             When ``delay`` is not a whole multiple of ``sample_time``.
 
         """
@@ -243,7 +243,7 @@ class SensorModel:
 
         Raises
         ------
-        dynsim_ros.params.ParameterError
+        dynsim_ros.settings.params.ParameterError
             For a value or combination that is not allowed, or a change of a
             read-only parameter (``sample_time``, ``seed``, ``delay``); then
             nothing changes.

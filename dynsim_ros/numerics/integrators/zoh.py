@@ -18,7 +18,7 @@ the amplification factors are ``exp(lambda T)``.
 
 import math
 
-from dynsim_ros.integrators.base import Integrator, IntegratorError
+from dynsim_ros.numerics.integrators.base import Integrator, IntegratorError
 import numpy as np
 
 

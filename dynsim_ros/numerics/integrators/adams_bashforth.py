@@ -21,8 +21,8 @@ records inputs only at the announced times (the ``subframe`` policy) should
 call :meth:`AdamsBashforth.reset` when it does.
 """
 
-from dynsim_ros.integrators.base import Integrator
-from dynsim_ros.integrators.runge_kutta import RealTimeRK3
+from dynsim_ros.numerics.integrators.base import Integrator
+from dynsim_ros.numerics.integrators.runge_kutta import RealTimeRK3
 import numpy as np
 
 

@@ -41,7 +41,7 @@ def assess(mode, fault=None, stale=(), window=None, window_running=False, notes=
         Why the plant is in its fault state.
     stale : sequence of str
         One description per stale input.
-    window : dynsim_ros.timing_stats.Window, optional
+    window : dynsim_ros.runtime.timing_stats.Window, optional
         The last monitoring window.
     window_running : bool
         Whether the plant ran for the whole window (the real-time factor is

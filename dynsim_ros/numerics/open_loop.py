@@ -1,7 +1,7 @@
 """
 Run a plant offline, as fast as possible, with the objects the plant node uses.
 
-:func:`run` steps a :class:`dynsim_ros.simulation.Simulation` from ``t = 0``
+:func:`run` steps a :class:`dynsim_ros.numerics.simulation.Simulation` from ``t = 0``
 to the end and returns every frame.  Inputs are functions of time.  With
 the ``exact`` policy the integrator stages get those functions at their own
 times; with a stream policy (``hold``, ``subframe``, ...) the run does what a
@@ -12,9 +12,9 @@ value received, and the policy builds the stage inputs from those samples.
 
 import math
 
-from dynsim_ros.params import ParameterError
-from dynsim_ros.policies import make_policy
-from dynsim_ros.simulation import Simulation
+from dynsim_ros.numerics.policies import make_policy
+from dynsim_ros.numerics.simulation import Simulation
+from dynsim_ros.settings.params import ParameterError
 import numpy as np
 
 #: Longest run :func:`run` accepts, in frames.
@@ -87,7 +87,7 @@ def input_function(model, inputs=None):
     callable
         ``u(t)``; its attribute ``u.before(t)`` is the input just before
         ``t``, from each function's own ``before`` (see
-        :meth:`dynsim_ros.signals.Signal.before`) where it has one.
+        :meth:`dynsim_ros.numerics.signals.Signal.before`) where it has one.
 
     Raises
     ------
@@ -142,7 +142,7 @@ def run(model, integrator, policy_name, step_size, duration, inputs=None):
     ----------
     model : dynsim_ros.models.base.Model
         The plant (its initial state is the start).
-    integrator : dynsim_ros.integrators.base.Integrator or str
+    integrator : dynsim_ros.numerics.integrators.base.Integrator or str
         The method, or its name.
     policy_name : str
         ``exact`` or a stream policy (``hold``, ``subframe``,
@@ -168,9 +168,9 @@ def run(model, integrator, policy_name, step_size, duration, inputs=None):
     ------
     ValueError
         For a bad step size, duration, policy, integrator name or input
-        (unknown name, value out of range); :class:`dynsim_ros.policies.PolicyError`
+        (unknown name, value out of range); :class:`dynsim_ros.numerics.policies.PolicyError`
         for a policy that cannot serve the method;
-        :class:`dynsim_ros.integrators.base.IntegratorError` for a method
+        :class:`dynsim_ros.numerics.integrators.base.IntegratorError` for a method
         that cannot integrate the model.
 
     """
@@ -178,7 +178,7 @@ def run(model, integrator, policy_name, step_size, duration, inputs=None):
     h = float(step_size)
     u = input_function(model, inputs)
     if isinstance(integrator, str):
-        from dynsim_ros.integrators import make_integrator
+        from dynsim_ros.numerics.integrators import make_integrator
         integrator = make_integrator(integrator)
     policy = make_policy(policy_name, u if policy_name == 'exact' else None)
     sim = Simulation(model, integrator, policy, h)

@@ -7,7 +7,7 @@ the stability function ``R(z) = 1 + z B^T (I - z A)^-1 1`` follows from the
 same tableau.
 """
 
-from dynsim_ros.integrators.base import Integrator
+from dynsim_ros.numerics.integrators.base import Integrator
 import numpy as np
 
 

@@ -3,15 +3,15 @@ Fixed-step, real-time-oriented integrators and a registry by name.
 
 :func:`make_integrator` builds one by name; a wrong name gets an error that
 lists the valid ones.  The names are part of the product's interface.
-The step-size stability check is :mod:`dynsim_ros.integrators.stability`.
+The step-size stability check is :mod:`dynsim_ros.numerics.integrators.stability`.
 """
 
-from dynsim_ros.integrators.adams_bashforth import AB2, AB3, AB4
-from dynsim_ros.integrators.base import Integrator, IntegratorError
-from dynsim_ros.integrators.rtam import RTAM2
-from dynsim_ros.integrators.runge_kutta import (
+from dynsim_ros.numerics.integrators.adams_bashforth import AB2, AB3, AB4
+from dynsim_ros.numerics.integrators.base import Integrator, IntegratorError
+from dynsim_ros.numerics.integrators.rtam import RTAM2
+from dynsim_ros.numerics.integrators.runge_kutta import (
     Euler, Heun, KuttaRK3, Midpoint, RealTimeRK3, RK4)
-from dynsim_ros.integrators.zoh import ZeroOrderHold
+from dynsim_ros.numerics.integrators.zoh import ZeroOrderHold
 
 INTEGRATORS = {cls.name: cls for cls in (
     Euler, Midpoint, Heun, RealTimeRK3, KuttaRK3, RK4, AB2, AB3, AB4, RTAM2, ZeroOrderHold)}

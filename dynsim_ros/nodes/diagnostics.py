@@ -1,7 +1,7 @@
 """
 The plant node's health as a ``diagnostic_msgs/msg/DiagnosticArray``.
 
-The verdict comes from the ROS-free :func:`dynsim_ros.plant_health.assess`;
+The verdict comes from the ROS-free :func:`dynsim_ros.runtime.plant_health.assess`;
 this module only formats values and fills in the message.
 """
 

@@ -17,9 +17,9 @@ class Simulation:
     ----------
     model : dynsim_ros.models.base.Model
         The plant.
-    integrator : dynsim_ros.integrators.base.Integrator
+    integrator : dynsim_ros.numerics.integrators.base.Integrator
         The method; checked against the model.
-    policy : dynsim_ros.policies.InputPolicy
+    policy : dynsim_ros.numerics.policies.InputPolicy
         How stage inputs are made from samples; checked against the method.
     step_size : float
         Frame length ``h`` [s].

@@ -2,12 +2,12 @@
 Timing statistics of a plant running in step with a clock, without ROS.
 
 :class:`TimingStats` counts what the scheduler reports
-(:class:`dynsim_ros.scheduling.Due`): frames run, late wake-ups, catch-up
+(:class:`dynsim_ros.runtime.scheduling.Due`): frames run, late wake-ups, catch-up
 frames, slips and backward clock jumps, and keeps the lateness of the last
 ``window`` wake-ups and the compute time of the last ``window`` frames for
 percentiles.  It also measures the real-time factor over a monitoring window
 (simulated seconds per clock second) from the simulated *position* the
-caller passes, see :meth:`dynsim_ros.scheduling.FrameScheduler.progress`.
+caller passes, see :meth:`dynsim_ros.runtime.scheduling.FrameScheduler.progress`.
 """
 
 from collections import deque
@@ -47,7 +47,7 @@ class TimingStats:
         self._window_start = None
 
     def record_due(self, due):
-        """Count one wake-up's :class:`dynsim_ros.scheduling.Due`."""
+        """Count one wake-up's :class:`dynsim_ros.runtime.scheduling.Due`."""
         if due.backward:
             self.backward_jumps += 1
             self.window_backward_jumps += 1

@@ -30,7 +30,7 @@ unit circle needs ``z^2/8 = 1``, where the roots are real.  So the real-axis
 limit is ``T <= 2 tau`` for ``x' = -x/tau``, the same as Euler and RK-2.
 """
 
-from dynsim_ros.integrators.base import Integrator
+from dynsim_ros.numerics.integrators.base import Integrator
 import numpy as np
 
 

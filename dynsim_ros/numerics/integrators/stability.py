@@ -3,7 +3,7 @@ Step-size stability check: the plant's eigenvalues against the method's region.
 
 A fixed-step method applied to ``x' = lambda x`` multiplies the state by the
 roots ``zeta`` of its characteristic polynomial in ``z = lambda h``
-(:meth:`dynsim_ros.integrators.base.Integrator.characteristic_polynomial`):
+(:meth:`dynsim_ros.numerics.integrators.base.Integrator.characteristic_polynomial`):
 ``zeta - R(z)`` for Runge-Kutta methods, ``rho(zeta) - z sigma(zeta)`` for
 Adams-Bashforth, a quadratic for ``rtam2`` and ``zeta - exp(z)`` for ``zoh``.
 A step is stable when every root has ``|zeta| <= 1`` for every eigenvalue
@@ -31,7 +31,7 @@ half-plane.
 from dataclasses import dataclass
 import math
 
-from dynsim_ros.integrators import make_integrator
+from dynsim_ros.numerics.integrators import make_integrator
 import numpy as np
 
 #: Real parts within this fraction of the largest |eigenvalue| of zero count as zero.
@@ -176,7 +176,7 @@ def max_stable_step(integrator, eigenvalues):
 
     Parameters
     ----------
-    integrator : dynsim_ros.integrators.base.Integrator
+    integrator : dynsim_ros.numerics.integrators.base.Integrator
         The method.
     eigenvalues : array_like of complex
         The plant's eigenvalues [1/s]; only those with ``Re < 0`` count.

@@ -9,7 +9,7 @@ stage needs an input from the end of the frame, the moment its result is due.
 
 Each method also gives the characteristic polynomial of one step applied to
 the test equation ``x' = lambda x``, from which
-:mod:`dynsim_ros.integrators.stability` judges a step size.
+:mod:`dynsim_ros.numerics.integrators.stability` judges a step size.
 """
 
 

@@ -1,0 +1,1 @@
+"""Numerics: integrators, input policies, signals, the fixed-step simulation, open-loop runs."""

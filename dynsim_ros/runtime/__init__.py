@@ -1,0 +1,1 @@
+"""Real-time runtime, ROS-free: frame scheduling, input streams, timing statistics, health."""

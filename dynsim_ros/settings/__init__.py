@@ -1,0 +1,1 @@
+"""Settings: parameter specifications, ROS parameters files, and every node's settings."""
