@@ -1,12 +1,18 @@
 """Build script for the dynsim_ros ament_python package."""
 
 from glob import glob
+import os
+import sys
 
 from setuptools import find_packages, setup
 
-package_name = 'dynsim_ros'
+# The plant registry (dynsim_ros.models.MODELS) names the plant executables:
+# read from the source tree, so adding a plant needs no line here.
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from dynsim_ros.models import MODELS  # noqa: E402, I100
+from dynsim_ros.settings.plant import executable  # noqa: E402
 
-PLANTS = ('tank', 'two_tank', 'table', 'aircraft_pitch', 'lti')
+package_name = 'dynsim_ros'
 
 console_scripts = [
     'simulate = dynsim_ros.cli.simulate:main',
@@ -15,7 +21,7 @@ console_scripts = [
     'loop = dynsim_ros.cli.loop:main',
     'signal = dynsim_ros.nodes.signal_node:main',
 ] + [
-    f'{plant}_plant = dynsim_ros.nodes.plant_node:main_{plant}' for plant in PLANTS
+    f'{executable(plant)} = dynsim_ros.nodes.plant_node:main_{plant}' for plant in MODELS
 ]
 
 setup(

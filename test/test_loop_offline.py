@@ -157,17 +157,6 @@ def test_scenario_wiring_matches_the_spec():
             assert abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1
 
 
-def test_node_parameter_lists_match_the_nodes():
-    """The loader's lists of node parameters are the nodes' own."""
-    from dynsim_ros.loop import scenario as mod
-    from dynsim_ros.nodes import controller_node, plant_node, sensor_node, signal_node
-    assert set(mod.PLANT_NODE_KEYS) == {p.name for p in plant_node.NODE_PARAMETERS}
-    assert set(mod.CONTROLLER_NODE_KEYS) == {p.name for p in controller_node.NODE_PARAMETERS} \
-        | {controller_node.TYPE_PARAMETER.name}
-    assert set(mod.SENSOR_NODE_KEYS) == {p.name for p in sensor_node.NODE_PARAMETERS}
-    assert set(mod.SIGNAL_NODE_KEYS) == {p.name for p in signal_node.PARAMETERS}
-
-
 def _write(tmp_path, text, name='extra.yaml'):
     """Write a parameters file and return its path."""
     path = tmp_path / name

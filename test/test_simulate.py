@@ -163,8 +163,8 @@ def test_input_policies_through_the_command():
 
 def test_allow_unstable_runs_with_a_warning():
     """An unstable step runs with --allow-unstable, with one warning on stderr."""
-    proc = simulate('tank', '--integrator', 'euler', '--step-size', '5000', '--duration',
-                    '20000', '--allow-unstable')
+    proc = simulate('tank', '--integrator', 'euler', '--step-size', '3000', '--duration',
+                    '12000', '--allow-unstable')
     assert 'warning' in proc.stderr and '2400' in proc.stderr
     assert len(table(proc.stdout)[1]) == 5
 
@@ -315,7 +315,9 @@ BAD = [
      "parameter 'area' = -1.0 is not allowed: a finite number > 0 [m^2]"),
     (['tank', '--input-policy', 'subframe'], 'real-time-compatible'),
     (['tank', '--integrator', 'zoh', '--set', 'outflow_model=sqrt'], 'linear'),
-    (['tank', '--integrator', 'euler', '--step-size', '5000'], 'largest stable step'),
+    (['tank', '--integrator', 'euler', '--step-size', '3000'], 'largest stable step'),
+    (['tank', '--step-size', '5000'], "'step_size' = 5000.0 is not allowed: a finite number "
+     '>= 0.0001 and <= 3600 [s]'),
     (['tank', '--set', 'area'], 'NAME=VALUE'),
     (['tank', '--set', 'area=[1,'], 'YAML'),
     (['tank', '--input', 'inflow'], 'NAME=SPEC'),

@@ -161,10 +161,11 @@ CASES = {
     'euler_allowed': ['tank', '--params-file', TANK_1_2, '--integrator', 'euler',
                       '--step-size', '2401', '--duration', '24010', '--allow-unstable'],
     'pitch_unstable': ['aircraft_pitch', '--integrator', 'euler', '--step-size', '0.11'],
-    'sqrt_from_empty_unstable': ['tank', '--set', 'outflow_model=sqrt',
+    # Area 0.1 m^2 puts the limit (about 547 s) below the largest step_size (3600 s).
+    'sqrt_from_empty_unstable': ['tank', '--set', 'outflow_model=sqrt', '--set', 'area=0.1',
                                  '--set', 'initial_level=0', '--input', 'inflow=const:1e-3',
-                                 '--integrator', 'euler', '--step-size', '1e5',
-                                 '--duration', '1e6'],
+                                 '--integrator', 'euler', '--step-size', '1000',
+                                 '--duration', '1e4'],
     # CSV contract.
     'duration_not_whole': ['tank', '--step-size', '0.01', '--duration', '0.015'],
 }
@@ -684,7 +685,7 @@ def test_fast_actuator_limits_the_pitch_step(runs):
 def test_nonlinear_tank_judged_at_its_inflow(runs):
     """An empty square-root tank is judged where its inflow takes it, not as neutral."""
     line = _error_line(runs['sqrt_from_empty_unstable'])
-    c, area = 8.5484e-4, 0.9290304                     # the tank's default c and area
+    c, area = 8.5484e-4, 0.1                           # the tank's default c; area set
     level = (1e-3 / c) ** 2                            # where 1 L/s settles
     limit = 2 / (c / (2 * math.sqrt(level)) / area)    # Euler: 2 / |dF0/dH / A|
     assert _largest_stable_step(line) == pytest.approx(limit, rel=1e-3)

@@ -19,47 +19,48 @@ A bad argument exits with status 2 and one ``simulate: error:`` line.
 """
 
 import argparse
+import dataclasses
 import os
 import sys
 
+from dynsim_ros.models import MODELS
 from dynsim_ros.numerics.open_loop import frame_count, input_function, run, whole_frames
-from dynsim_ros.numerics.policies import make_policy, POLICY_NAMES
+from dynsim_ros.numerics.policies import POLICY_NAMES
 from dynsim_ros.numerics.signals import FORMS, Signal
+from dynsim_ros.settings import plant as plant_settings
 from dynsim_ros.settings.paramfile import load_parameters, parse_set
 from dynsim_ros.settings.params import Param
+from dynsim_ros.settings.plant_setup import setup_plant
 import numpy as np
 
 PROG = 'simulate'
-PLANTS = ('tank', 'two_tank', 'table', 'aircraft_pitch', 'lti')
 
-#: Defaults of the run settings (the plant node's, except the policy).
-DEFAULTS = {'integrator': 'rk4', 'step_size': 0.01, 'input_policy': 'exact',
-            'allow_unstable': False, 'duration': 10.0}
+#: The simulated time: a flag only (a plant node runs until stopped).
+DURATION = Param('duration', 10.0, 'simulated time', unit='s', minimum=0.0,
+                 min_exclusive=True)
 
-#: Node parameters a params file may hold that mean nothing offline (and
-#: ``qos_overrides.*``); they are accepted and ignored.
-IGNORED = ('publish_every', 'input_timeout', 'failsafe_inputs', 'max_catch_up_frames',
-           'diagnostics_period', 'use_sim_time')
+#: The plant node settings that ``simulate`` runs with (from a params file,
+#: ``--set`` or their flags).
+RUN_SETTINGS = ('integrator', 'step_size', 'input_policy', 'allow_unstable')
+
+#: Defaults of the run settings: the plant node's, except the input policy.
+DEFAULTS = {**{name: plant_settings.DEFAULTS[name] for name in RUN_SETTINGS},
+            'input_policy': 'exact', 'duration': DURATION.default}
+
+#: The other node settings, which a params file may hold and which mean
+#: nothing offline: checked as the node checks them (``failsafe_inputs``
+#: against the inputs' ranges too), then without effect; ``use_sim_time``
+#: and ``qos_overrides.*`` are ignored.
+IGNORED = tuple(name for name in plant_settings.DEFAULTS if name not in RUN_SETTINGS) \
+    + ('use_sim_time',)
 
 
 def _settings():
-    """Return the specs of the run settings that a params file or ``--set`` may give."""
-    from dynsim_ros.numerics.integrators import INTEGRATORS
-    return {spec.name: spec for spec in (
-        Param('integrator', DEFAULTS['integrator'], 'integration method', kind='str',
-              choices=tuple(INTEGRATORS)),
-        Param('step_size', DEFAULTS['step_size'], 'frame length', unit='s',
-              minimum=0.0, min_exclusive=True),
-        Param('input_policy', DEFAULTS['input_policy'], 'input policy', kind='str',
-              choices=POLICY_NAMES),
-        Param('allow_unstable', DEFAULTS['allow_unstable'],
-              'run even if the step is beyond the stability limit', kind='bool'),
-    )}
-
-
-#: The simulated time: a flag only (a plant node runs until stopped).
-DURATION = Param('duration', DEFAULTS['duration'], 'simulated time', unit='s',
-                 minimum=0.0, min_exclusive=True)
+    """Return the specs of the run settings: the node's, the policy with ``exact`` too."""
+    specs = {name: plant_settings.SPECS[name] for name in RUN_SETTINGS}
+    specs['input_policy'] = dataclasses.replace(
+        specs['input_policy'], default=DEFAULTS['input_policy'], choices=POLICY_NAMES)
+    return specs
 
 
 class _Parser(argparse.ArgumentParser):
@@ -75,8 +76,8 @@ def build_parser():
     parser = _Parser(
         prog=PROG, description='Simulate a dynsim_ros plant offline and write CSV.',
         epilog='Exit status: 0 on success, 2 for a bad argument (one error line).')
-    parser.add_argument('plant', metavar='PLANT', choices=PLANTS,
-                        help='one of ' + ', '.join(PLANTS))
+    parser.add_argument('plant', metavar='PLANT', choices=tuple(MODELS),
+                        help='one of ' + ', '.join(MODELS))
     parser.add_argument('--params-file', metavar='FILE',
                         help='ROS 2 parameters YAML (the block of node PLANT_plant or '
                              'PLANT, else the first); node settings integrator, step_size, '
@@ -111,6 +112,9 @@ def resolve(args):
     """
     Return ``(plant, model_values, settings)`` from parsed arguments.
 
+    ``settings`` holds the run settings, ``duration`` and the other node
+    settings given (checked, see :data:`IGNORED`).
+
     Raises
     ------
     ValueError
@@ -119,7 +123,8 @@ def resolve(args):
     """
     values = {}
     if args.params_file is not None:
-        values.update(load_parameters(args.params_file, (f'{args.plant}_plant', args.plant)))
+        values.update(load_parameters(
+            args.params_file, (plant_settings.executable(args.plant), args.plant)))
     for text in args.set:
         name, value = parse_set(text)
         values[name] = value
@@ -135,7 +140,9 @@ def resolve(args):
     settings['duration'] = DURATION.validate(
         DURATION.default if args.duration is None else args.duration)
     for name in list(values):
-        if name in IGNORED or name.startswith('qos_overrides.'):
+        if name in plant_settings.SPECS:
+            settings[name] = plant_settings.SPECS[name].validate(values.pop(name))
+        elif name in IGNORED or name.startswith('qos_overrides.'):
             del values[name]
     return args.plant, values, settings
 
@@ -171,6 +178,9 @@ def prepare(args):
     """
     Build and check everything a run needs from parsed arguments.
 
+    The plant is set up by :func:`dynsim_ros.settings.plant_setup.setup_plant`,
+    the plant node's recipe, with the input functions as its known input.
+
     Returns
     -------
     dict
@@ -184,37 +194,28 @@ def prepare(args):
         StabilityError and ParamFileError are all ValueErrors).
 
     """
-    from dynsim_ros.numerics.integrators import make_integrator
-    from dynsim_ros.numerics.integrators.stability import check_step, format_steps
-    from dynsim_ros.models import make_model
     plant, values, settings = resolve(args)
-    model = make_model(plant, values)
-    inputs = parse_inputs(model, args.input)
-    u0 = input_function(model, inputs)(0.0)
-    integrator = make_integrator(settings['integrator'])
-    integrator.check(model)
-    policy = settings['input_policy']
-    if policy != 'exact':
-        make_policy(policy).check(integrator)
-    # A nonlinear plant is judged about its start: initial state, inputs at t = 0.
-    report = check_step(model, integrator, settings['step_size'],
-                        allow_unstable=settings['allow_unstable'], u=u0)
+    signals = {}
+
+    def inputs(model):
+        """Parse ``--input`` for the model built; return its input function."""
+        signals.update(parse_inputs(model, args.input))
+        return input_function(model, signals)
+
+    duration = settings.pop('duration')
+    setup = setup_plant(plant, {**values, **settings}, inputs=inputs)
+    step = setup.step_size
     warnings = []
-    frames = frame_count(settings['duration'], settings['step_size'])
-    if not whole_frames(settings['duration'], settings['step_size'])[1]:
+    frames = frame_count(duration, step)
+    if not whole_frames(duration, step)[1]:
         warnings.append(
-            f"duration {settings['duration']:g} s is not a whole number of "
-            f"{settings['step_size']:g} s steps; the run ends at the last step before it, "
-            f"t = {frames * settings['step_size']:.10g} s")
-    if not report.stable:
-        step, limit = format_steps(report.step_size, report.max_step)
-        warnings.append(
-            f"step_size {step} s is unstable for '{integrator.name}' on "
-            f"'{model.name}' (the largest stable step is {limit} s); "
-            'running anyway as allow_unstable is set')
-    return {'model': model, 'integrator': integrator, 'policy': policy,
-            'step_size': settings['step_size'], 'duration': settings['duration'],
-            'inputs': inputs, 'warnings': warnings}
+            f'duration {duration:g} s is not a whole number of {step:g} s steps; the run '
+            f'ends at the last step before it, t = {frames * step:.10g} s')
+    if setup.warning:
+        warnings.append(setup.warning)
+    return {'model': setup.model, 'integrator': setup.integrator,
+            'policy': settings['input_policy'], 'step_size': step, 'duration': duration,
+            'inputs': signals, 'warnings': warnings}
 
 
 def csv_lines(model, times, states, outputs):

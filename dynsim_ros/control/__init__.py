@@ -3,8 +3,7 @@ Discrete controllers (PID, lead-lag, transfer function), ROS-free.
 
 ``CONTROLLER_TYPES`` maps each type name to its class;
 :func:`make_controller` builds one from parameter values and lists the valid
-types when given a wrong one; :func:`controller_parameters` gives a type's
-parameter specs (the common ones first), for the node to declare.
+types when given a wrong one.
 """
 
 from dynsim_ros.control.base import COMMON_PARAMETERS, Controller
@@ -15,8 +14,7 @@ from dynsim_ros.control.transfer_function import TransferFunction
 CONTROLLER_TYPES = {cls.name: cls for cls in (PID, LeadLag, TransferFunction)}
 
 __all__ = ['COMMON_PARAMETERS', 'CONTROLLER_TYPES', 'Controller', 'LeadLag', 'PID',
-           'TransferFunction', 'controller_class', 'controller_parameters',
-           'make_controller']
+           'TransferFunction', 'controller_class', 'make_controller']
 
 
 def controller_class(type_name):
@@ -34,11 +32,6 @@ def controller_class(type_name):
     except (KeyError, TypeError):
         raise ValueError(f'unknown controller type {type_name!r}; valid types: '
                          + ', '.join(CONTROLLER_TYPES)) from None
-
-
-def controller_parameters(type):  # noqa: A002 (the name the node parameter has)
-    """Return every parameter spec of a controller type, the common ones first."""
-    return controller_class(type).parameters
 
 
 def make_controller(type, values=None):  # noqa: A002 (the name the node parameter has)

@@ -42,45 +42,33 @@ import math
 from dynsim_ros.control import controller_class
 from dynsim_ros.loop.traces import Series, Trace
 from dynsim_ros.metrics import peak_abs
-from dynsim_ros.models import MODELS
-from dynsim_ros.numerics.integrators import make_integrator
-from dynsim_ros.numerics.integrators.stability import check_step
-from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.signals import Signal
-from dynsim_ros.numerics.simulation import Simulation
 from dynsim_ros.sensors.sensor_model import SensorModel
+from dynsim_ros.settings import plant as plant_settings
+from dynsim_ros.settings.plant_setup import setup_plant
 import numpy as np
 
 #: Transport models of the offline loop.
 TRANSPORTS = ('sample', 'none')
 
 
-def _model_values(scenario):
-    """Return the plant block's model parameters."""
-    names = {p.name for p in MODELS[scenario.plant].parameters}
-    return {k: v for k, v in scenario.params['plant'].items() if k in names}
-
-
-def build_plant(scenario):
+def plant_setup(scenario):
     """
-    Return the scenario's plant as a :class:`Simulation`, as the plant node builds it.
+    Return the scenario's :class:`~dynsim_ros.settings.plant_setup.PlantSetup`.
+
+    The plant node's recipe on the plant block's values, so a combination
+    the node would refuse is refused here with the same message.
 
     Raises
     ------
     ValueError
-        For parameters the plant node would refuse (a bad value, an
-        integrator or policy that cannot serve, an unstable step).
+        For parameters the plant node would refuse (a bad value or failsafe
+        input, an integrator or policy that cannot serve, an unstable step).
 
     """
-    model = MODELS[scenario.plant](**_model_values(scenario))
-    integrator = make_integrator(scenario.plant_setting('integrator'))
-    integrator.check(model)
-    policy = make_policy(scenario.plant_setting('input_policy'))
-    policy.check(integrator)
-    with np.errstate(all='ignore'):
-        check_step(model, integrator, scenario.step_size,
-                   allow_unstable=bool(scenario.plant_setting('allow_unstable')))
-    return Simulation(model, integrator, policy, scenario.step_size)
+    values = {k: v for k, v in scenario.params['plant'].items()
+              if not k.startswith('qos_overrides.')}
+    return setup_plant(scenario.plant, plant_settings.validate(scenario.plant, values))
 
 
 def build_controller(scenario):
@@ -108,22 +96,11 @@ def check(scenario):
         the parameter), so that no node needs to be started to find out.
 
     """
-    sim = build_plant(scenario)
-    _failsafe(sim, scenario)
+    plant_setup(scenario)
     build_sensor(scenario)
     build_controller(scenario)
     if scenario.disturbance_input:
         Signal(scenario.params['signal'].get('profile', 'const:0'))
-
-
-def _failsafe(sim, scenario):
-    """Return the plant's input vector before any sample (``failsafe_inputs`` or zeros)."""
-    values = tuple(scenario.plant_setting('failsafe_inputs') or ())
-    n = len(sim.model.input_names)
-    if values and len(values) != n:
-        raise ValueError(f'failsafe_inputs {list(values)!r}: one value per input '
-                         f"({', '.join(sim.model.input_names)}), or empty")
-    return np.array(values if values else [0.0] * n, dtype=float)
 
 
 def _ratio(scenario, role):
@@ -169,7 +146,8 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
     delayed = transport == 'sample'
     duration = scenario.duration if duration is None else float(duration)
     step = scenario.step
-    sim = build_plant(scenario)
+    setup = plant_setup(scenario)
+    sim = setup.simulation()
     sensor = build_sensor(scenario)
     controller = build_controller(scenario)
     setpoint = scenario.setpoint_signal
@@ -190,7 +168,7 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
     value = _value_of(sim, scenario.controlled_output)
     publish_every = int(scenario.plant_setting('publish_every'))
 
-    latest = _failsafe(sim, scenario)       # the latest accepted sample of every input
+    latest = setup.failsafe.copy()          # the latest accepted sample of every input
     measurement = None                      # the latest measurement the controller has
     latest_published = previous = None      # the last two published controlled outputs
     out, sp_rec, meas_rec, cmd_rec, dist_rec = [], [], [], [], []

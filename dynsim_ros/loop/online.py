@@ -86,6 +86,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from dynsim_ros.loop.traces import Series, Trace
 from dynsim_ros.models import MODELS
+from dynsim_ros.settings.plant import DEFAULTS as PLANT_DEFAULTS
 import numpy as np
 import rclpy
 from rclpy.context import Context
@@ -102,7 +103,7 @@ STOP_TIMEOUT = 10.0
 #: Extra wait for the step beyond its profile time [s].
 STEP_MARGIN = 20.0
 #: Diagnostic period assumed when the plant block does not set one [s].
-DIAGNOSTICS_PERIOD = 1.0
+DIAGNOSTICS_PERIOD = PLANT_DEFAULTS['diagnostics_period']
 #: Latency allowed beyond the sample times before a hop exceeds the offline model [s].
 LATENCY_SLACK = 0.003
 

@@ -50,6 +50,10 @@ from dynsim_ros.control import controller_class
 from dynsim_ros.models import MODELS
 from dynsim_ros.numerics.signals import Signal
 from dynsim_ros.sensors.sensor_model import SensorModel
+from dynsim_ros.settings import controller as controller_settings
+from dynsim_ros.settings import plant as plant_settings
+from dynsim_ros.settings import sensor as sensor_settings
+from dynsim_ros.settings import signal_source as signal_settings
 from dynsim_ros.settings.paramfile import matches, ParamFileError, read_blocks
 from dynsim_ros.settings.params import ParameterError
 
@@ -73,25 +77,6 @@ SPEC_KEYS = {
 #: Keys of the ``dynsim_loop`` block besides ``spec.*``.
 LOOP_KEYS = ('description', 'plant', 'command_input', 'controlled_output',
              'disturbance_input', 'duration', 'settling_threshold')
-
-#: Parameters of the plant node besides the model's (see dynsim_ros.nodes.plant_node).
-PLANT_NODE_KEYS = ('integrator', 'step_size', 'input_policy', 'publish_every',
-                   'input_timeout', 'failsafe_inputs', 'max_catch_up_frames',
-                   'allow_unstable', 'diagnostics_period')
-
-#: Parameters of the controller node besides the controller's own.
-CONTROLLER_NODE_KEYS = ('type', 'setpoint_profile', 'initial_setpoint',
-                        'measurement_timeout', 'stale_action', 'failsafe_command')
-
-#: Parameters of the sensor node besides the sensor model's.
-SENSOR_NODE_KEYS = ('stale_timeout',)
-
-#: Parameters of the signal node.
-SIGNAL_NODE_KEYS = ('profile', 'sample_time')
-
-#: Defaults of the plant node parameters the offline loop uses.
-PLANT_DEFAULTS = {'integrator': 'rk4', 'step_size': 0.01, 'input_policy': 'hold',
-                  'failsafe_inputs': (), 'allow_unstable': False, 'publish_every': 1}
 
 
 class ScenarioError(ValueError):
@@ -206,15 +191,15 @@ class Scenario:
     @property
     def plant_executable(self):
         """Return the plant node's console script."""
-        return f'{self.plant}_plant'
+        return plant_settings.executable(self.plant)
 
     def unit(self, name):
         """Return the SI unit of a plant state, input or output, or ``''`` if none."""
         return self.units.get(name, '')
 
     def plant_setting(self, key):
-        """Return a plant node parameter, or its default."""
-        return self.params['plant'].get(key, PLANT_DEFAULTS.get(key))
+        """Return a plant node setting, or its default."""
+        return self.params['plant'].get(key, plant_settings.DEFAULTS[key])
 
     @property
     def step_size(self):
@@ -361,27 +346,25 @@ def _check_bare_keys(path, blocks, names, namespace):
                 f"'{namespace}/{key}' or '/**/{key}'")
 
 
-def _known_keys(role, values):
+def _known_keys(role, values, plant):
     """Return the parameter names a node of ``role`` has (for ``values``)."""
     if role == 'plant':
-        return None
-    if role == 'sensor':
-        return {p.name for p in SensorModel.parameters} | set(SENSOR_NODE_KEYS)
-    if role == 'controller':
+        specs = plant_settings.all_parameters(plant)
+    elif role == 'sensor':
+        specs = sensor_settings.all_parameters()
+    elif role == 'controller':
         try:
-            cls = controller_class(values.get('type', 'pid'))
+            specs = controller_settings.all_parameters(values.get('type', 'pid'))
         except ValueError as err:
             raise ScenarioError(f'controller: {err}') from None
-        return {p.name for p in cls.parameters} | set(CONTROLLER_NODE_KEYS)
-    return set(SIGNAL_NODE_KEYS)
+    else:
+        specs = signal_settings.all_parameters()
+    return {p.name for p in specs}
 
 
 def _check_node_keys(name, role, node_name, values, plant):
     """Refuse a parameter that the node would not have."""
-    if role == 'plant':
-        known = {p.name for p in MODELS[plant].parameters} | set(PLANT_NODE_KEYS)
-    else:
-        known = _known_keys(role, values)
+    known = _known_keys(role, values, plant)
     for key in values:
         if key not in known and not key.startswith('qos_overrides.'):
             raise ScenarioError(str(ParameterError(

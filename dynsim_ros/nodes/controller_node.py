@@ -32,41 +32,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from dynsim_ros.control import controller_class, CONTROLLER_TYPES
 from dynsim_ros.nodes.common import (
     finite, ParameterBinding, refuse_unknown_overrides, run_node)
-from dynsim_ros.numerics.signals import FORMS, Signal
-from dynsim_ros.settings.params import Param, ParameterError
+from dynsim_ros.settings.controller import NODE_PARAMETERS, setpoint_signal, TYPE_PARAMETER
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-TYPE_PARAMETER = Param('type', 'pid', 'Controller type', kind='str',
-                       choices=tuple(CONTROLLER_TYPES), read_only=True)
-
-NODE_PARAMETERS = (
-    Param('setpoint_profile', '', 'Setpoint SPEC of the time since start (const:V, '
-          "step:V0,V1,T_STEP, ramp:V0,SLOPE, sine:OFFSET,AMPLITUDE,FREQ_HZ); '' = take the "
-          'setpoint from the setpoint topic', kind='str'),
-    Param('initial_setpoint', 0.0, 'Setpoint until the first setpoint message arrives'),
-    Param('measurement_timeout', 0.0,
-          'Age after which the last measurement is stale (0 = never stale)', unit='s',
-          minimum=0.0),
-    Param('stale_action', 'failsafe', 'What to publish while the measurement is stale: the '
-          'last command (hold) or failsafe_command', kind='str', choices=('hold', 'failsafe')),
-    Param('failsafe_command', 0.0, 'Command before the first measurement and, with '
-          'stale_action failsafe, while the measurement is stale'),
-)
-
 _WARN_PERIOD = 5.0  # s between repeated warnings about rejected samples
-
-
-def _profile(spec):
-    """Return the Signal of a ``setpoint_profile`` value, or None when it is empty."""
-    if not spec.strip():
-        return None
-    try:
-        return Signal(spec)
-    except ValueError:
-        raise ParameterError('setpoint_profile', spec,
-                             f"'' (use the setpoint topic) or {FORMS}") from None
 
 
 class ControllerNode(Node):
@@ -91,7 +62,7 @@ class ControllerNode(Node):
         refuse_unknown_overrides(self, f'the {self._type} controller node', foreign)
         values = self._binding.values
         self.controller = self._cls(**{n: values[n] for n in self._names})
-        self._profile = _profile(values['setpoint_profile'])
+        self._profile = setpoint_signal(values['setpoint_profile'])
 
         self._measurement = None
         self._measurement_time = None
@@ -140,7 +111,7 @@ class ControllerNode(Node):
     def _check(self, values):
         """Reject a set of values the controller or the profile would refuse."""
         self._cls.check({n: values[n] for n in self._names})
-        _profile(values['setpoint_profile'])
+        setpoint_signal(values['setpoint_profile'])
 
     def _on_change(self, changed):
         """Apply accepted run-time changes: retune the controller, switch the profile."""
@@ -150,7 +121,7 @@ class ControllerNode(Node):
             self.get_logger().info('retuned: ' + ', '.join(
                 f'{n}={v!r}' for n, v in sorted(tuning.items())))
         if 'setpoint_profile' in changed:
-            self._profile = _profile(changed['setpoint_profile'])
+            self._profile = setpoint_signal(changed['setpoint_profile'])
             if self._profile is not None and self._setpoint_pub is None:
                 self._setpoint_pub = self.create_publisher(Float64, 'setpoint', 10)
 

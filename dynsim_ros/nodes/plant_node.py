@@ -136,16 +136,14 @@ from dynsim_ros.models import MODELS
 from dynsim_ros.nodes.common import (
     ParameterBinding, params_files, refuse_unknown_overrides, run_node, StartupError)
 from dynsim_ros.nodes.diagnostics import diagnostic_array
-from dynsim_ros.numerics.integrators import INTEGRATORS, make_integrator
-from dynsim_ros.numerics.integrators.stability import check_step
-from dynsim_ros.numerics.policies import make_policy, STREAM_POLICIES
-from dynsim_ros.numerics.simulation import Simulation
 from dynsim_ros.runtime.input_stream import InputStream
 from dynsim_ros.runtime.plant_health import assess, FAULT, PAUSED, RUNNING, WAITING
 from dynsim_ros.runtime.scheduling import FrameScheduler
 from dynsim_ros.runtime.timing_stats import TimingStats
 from dynsim_ros.settings.paramfile import ParamFileError, read_blocks
-from dynsim_ros.settings.params import Param, ParameterError
+from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.settings.plant import all_parameters
+from dynsim_ros.settings.plant_setup import setup_plant, UNSTABLE_NOTE
 import numpy as np
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
@@ -156,31 +154,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
-#: Parameters of the node itself (the model's come first).
-NODE_PARAMETERS = (
-    Param('integrator', 'rk4', 'fixed-step integration method', kind='str',
-          choices=tuple(INTEGRATORS)),
-    Param('step_size', 0.01, 'frame period: the simulated step and the timer period',
-          unit='s', minimum=1e-4, maximum=3600.0, read_only=True),
-    Param('input_policy', 'hold', 'how the integrator stages get their inputs from the '
-          'samples', kind='str', choices=tuple(STREAM_POLICIES)),
-    Param('publish_every', 1, 'publish every k-th frame', kind='int', minimum=1,
-          maximum=1_000_000),
-    Param('input_timeout', 0.0, 'an input older than this takes its failsafe value '
-          '(0 = never stale)', unit='s', minimum=0.0),
-    Param('failsafe_inputs', (), 'value of each input when stale or before its first '
-          'sample, one per input (empty = zeros)', kind='float_list'),
-    Param('max_catch_up_frames', 10, 'most frames one late wake-up runs before the plant '
-          'slips (real time)', kind='int', minimum=1, maximum=100_000),
-    Param('allow_unstable', False, 'run even when the step size is unstable for the '
-          'integrator on this plant', kind='bool'),
-    Param('diagnostics_period', 1.0, 'wall-clock period of the diagnostics', unit='s',
-          minimum=0.05, maximum=60.0, read_only=True),
-)
-
-#: Topic names a state, input or output may not have (the node's own topics).
-RESERVED_NAMES = ('state', 'diagnostics', 'clock', 'rosout', 'parameter_events')
-
 #: History depth of the state and value publishers: a burst of catch-up
 #: frames (a late wake-up, a /clock step of many frames) reaches a
 #: subscriber whose own queue is deep enough.
@@ -188,24 +161,6 @@ FRAME_QUEUE = 1000
 
 #: Shortest interval between two repeated warnings of one kind [s].
 WARN_PERIOD = 5.0
-
-
-class Config:
-    """
-    A checked combination of model, integrator, policy and stability report.
-
-    Attributes
-    ----------
-    model, integrator, policy, report
-        The candidate objects (``report`` from ``check_step``).
-
-    """
-
-    def __init__(self, model, integrator, policy, report):
-        self.model = model
-        self.integrator = integrator
-        self.policy = policy
-        self.report = report
 
 
 def _names(model):
@@ -246,24 +201,24 @@ class PlantNode(Node):
         self._plant = plant
         self._cls = MODELS[plant]
         self._sim = None
-        specs = tuple(self._cls.parameters) + NODE_PARAMETERS
+        specs = all_parameters(plant)
         self._apply_bare_key_files(kwargs.get('cli_args'),
                                    kwargs.get('use_global_arguments', True))
         self._params = ParameterBinding(self, specs, check=self._check,
                                         on_change=self._on_change)
         refuse_unknown_overrides(self, f'the {plant} plant node')
         values = self._params.values
-        config = self._build(values)
-        self._report = config.report
-        self._h = float(values['step_size'])
+        setup = self._build(values)
+        self._report = setup.report
+        self._h = setup.step_size
         self._h_ns = round(self._h * 1e9)
-        self._sim = Simulation(config.model, config.integrator, config.policy, self._h)
-        self._states, self._input_names, self._outputs = _names(config.model)
+        self._sim = setup.simulation()
+        self._states, self._input_names, self._outputs = _names(setup.model)
         self._topics = tuple(dict.fromkeys(self._states + self._outputs))
         self._scheduler = FrameScheduler(self._h_ns, values['max_catch_up_frames'])
         self._stats = TimingStats(self._h)
         self._inputs = InputStream(
-            self._input_names, [config.model.input_range(n) for n in self._input_names],
+            self._input_names, [setup.model.input_range(n) for n in self._input_names],
             values['failsafe_inputs'], round(values['input_timeout'] * 1e9))
         self._fault = None
         self._window_running = False
@@ -339,52 +294,29 @@ class PlantNode(Node):
             f'{r.margin:.3g}; inputs {_labelled(self._sim.model, self._input_names)}; '
             f'publishing {_labelled(self._sim.model, self._topics)} and state')
         if not r.stable:
-            self.get_logger().warn(f'{r.message} (running anyway: allow_unstable is true)')
+            self.get_logger().warn(r.message + UNSTABLE_NOTE)
 
     # ------------------------------------------------------------- parameters
 
     def _build(self, values):
         """
-        Return the :class:`Config` the parameter ``values`` describe.
+        Return the :class:`~dynsim_ros.settings.plant_setup.PlantSetup` of ``values``.
 
         Raises
         ------
         ValueError
-            For a combination that cannot run (a ParameterError, IntegratorError,
-            PolicyError or StabilityError, whose message says why).
+            For a combination that cannot run (see
+            :func:`~dynsim_ros.settings.plant_setup.setup_plant`), or, at run
+            time, for other state, input or output names than at start.
 
         """
-        model = self._cls(**{p.name: values[p.name] for p in self._cls.parameters})
-        states, inputs, outputs = _names(model)
-        for key, names in (('state_names', states), ('input_names', inputs),
-                           ('output_names', outputs)):
-            for name in names:
-                if name in RESERVED_NAMES:
-                    raise ParameterError(key, list(names), 'names that are not topics of '
-                                         f'the node itself ({", ".join(RESERVED_NAMES)})')
-        if self._sim is not None and (states, inputs, outputs) != (
-                self._states, self._input_names, self._outputs):
-            raise ParameterError('names', [list(states), list(inputs), list(outputs)],
+        setup = setup_plant(self._plant, values)
+        names = _names(setup.model)
+        if self._sim is not None and names != (self._states, self._input_names, self._outputs):
+            raise ParameterError('names', [list(n) for n in names],
                                  'the same state, input and output names as at start '
                                  '(they fix the topics); restart the node to change them')
-        failsafe = values['failsafe_inputs']
-        if failsafe and len(failsafe) != len(inputs):
-            raise ParameterError('failsafe_inputs', list(failsafe),
-                                 f'one value per input ({", ".join(inputs)}), or empty')
-        for name, value in zip(inputs, failsafe):
-            low, high = model.input_range(name)
-            if not low <= value <= high:
-                raise ParameterError('failsafe_inputs', list(failsafe),
-                                     f"values within each input's range ({name}: "
-                                     f'[{low:g}, {high:g}])')
-        integrator = make_integrator(values['integrator'])
-        integrator.check(model)
-        policy = make_policy(values['input_policy'])
-        policy.check(integrator)
-        with np.errstate(all='ignore'):
-            report = check_step(model, integrator, values['step_size'],
-                                allow_unstable=values['allow_unstable'])
-        return Config(model, integrator, policy, report)
+        return setup
 
     def _check(self, values):
         """Raise ValueError for parameter values that cannot run (the binding's check)."""
@@ -393,25 +325,20 @@ class PlantNode(Node):
     def _on_change(self, changed):
         """Apply an accepted run-time change from the next step computed on."""
         values = self._params.values
-        config = self._build(values)
-        sim = self._sim
+        setup = self._build(values)
         model_names = {p.name for p in self._cls.parameters}
-        if model_names & set(changed):
-            sim.model = config.model
-            sim.integrator.reset()
-        if 'integrator' in changed:
-            sim.integrator = config.integrator
-        if 'input_policy' in changed:
-            sim.policy = config.policy
-        self._report = config.report
+        self._sim.replace(
+            model=setup.model if model_names & set(changed) else None,
+            integrator=setup.integrator if 'integrator' in changed else None,
+            policy=setup.policy if 'input_policy' in changed else None)
+        self._report = setup.report
         self._scheduler.max_catch_up = values['max_catch_up_frames']
         self._inputs.timeout = round(values['input_timeout'] * 1e9)
         self._inputs.failsafe = values['failsafe_inputs']
         self.get_logger().info('parameters changed: ' + ', '.join(
             f'{k} = {list(v) if isinstance(v, tuple) else v!r}' for k, v in changed.items()))
-        if not config.report.stable:
-            self.get_logger().warn(f'{config.report.message} (running anyway: '
-                                   'allow_unstable is true)')
+        if setup.warning:
+            self.get_logger().warn(setup.warning)
 
     # ------------------------------------------------------------------ inputs
 
@@ -427,10 +354,6 @@ class PlantNode(Node):
                 f"input '{name}' sample {reason}; ignored, the previous sample stays "
                 f'({self._inputs.rejected[name]} rejected so far)',
                 throttle_duration_sec=WARN_PERIOD)
-
-    def input_sample(self, name):
-        """Return ``(value, arrival time [ns])`` of the latest accepted sample, or None."""
-        return self._inputs.latest(name)
 
     @property
     def inputs(self):
@@ -689,35 +612,16 @@ class PlantNode(Node):
             self.get_name(), level, message, values))
 
 
-def _main(plant, args=None):
-    """Run the plant node ``plant`` until Ctrl-C or SIGTERM; return the exit status."""
-    return run_node(lambda: PlantNode(plant), args)
+def _entry_point(plant):
+    """Return the console-script function ``main_<plant>`` of ``plant``."""
+    def main(args=None):
+        return run_node(lambda: PlantNode(plant), args)
+    main.__name__ = main.__qualname__ = f'main_{plant}'
+    main.__doc__ = f'Run the ``{plant}`` plant node; return the exit status.'
+    return main
 
 
-def main_tank(args=None):
-    """Run the ``tank`` plant node."""
-    return _main('tank', args)
+# One ``main_<plant>`` per registered plant: the console scripts ``<plant>_plant``.
+globals().update({f'main_{plant}': _entry_point(plant) for plant in MODELS})
 
-
-def main_two_tank(args=None):
-    """Run the ``two_tank`` plant node."""
-    return _main('two_tank', args)
-
-
-def main_table(args=None):
-    """Run the ``table`` plant node."""
-    return _main('table', args)
-
-
-def main_aircraft_pitch(args=None):
-    """Run the ``aircraft_pitch`` plant node."""
-    return _main('aircraft_pitch', args)
-
-
-def main_lti(args=None):
-    """Run the ``lti`` plant node."""
-    return _main('lti', args)
-
-
-__all__ = ['PlantNode', 'main_tank', 'main_two_tank', 'main_table', 'main_aircraft_pitch',
-           'main_lti', 'NODE_PARAMETERS']
+__all__ = ['PlantNode'] + [f'main_{plant}' for plant in MODELS]

@@ -39,16 +39,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from dynsim_ros.nodes.common import (
     finite, ParameterBinding, refuse_unknown_overrides, run_node)
 from dynsim_ros.sensors import SensorModel
-from dynsim_ros.settings.params import Param
+from dynsim_ros.settings.sensor import all_parameters
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Float64
-
-#: Parameters of the node itself (the sensor model's come first).
-NODE_PARAMETERS = (
-    Param('stale_timeout', 0.0, 'input older than this is reported stale '
-          '(0 = three sample times)', unit='s', minimum=0.0),
-)
 
 #: Wall-clock period of the diagnostics [s].
 DIAGNOSTICS_PERIOD = 1.0
@@ -85,7 +79,7 @@ class SensorNode(Node):
     def __init__(self, node_name='sensor', **kwargs):
         super().__init__(node_name, **kwargs)
         self._binding = ParameterBinding(
-            self, SensorModel.parameters + NODE_PARAMETERS,
+            self, all_parameters(),
             check=lambda values: SensorModel.validate(_model_values(values)),
             on_change=self._changed)
         refuse_unknown_overrides(self, 'the sensor node')

@@ -11,24 +11,9 @@ at run time; the time base stays the node's start.
 """
 
 from dynsim_ros.nodes.common import ParameterBinding, refuse_unknown_overrides, run_node
-from dynsim_ros.numerics.signals import FORMS, Signal
-from dynsim_ros.settings.params import Param, ParameterError
+from dynsim_ros.settings.signal_source import all_parameters, profile_signal
 from rclpy.node import Node
 from std_msgs.msg import Float64
-
-PARAMETERS = (
-    Param('profile', 'const:0', f'Signal SPEC of the time since start: {FORMS}', kind='str'),
-    Param('sample_time', 0.01, 'Publishing period', unit='s', minimum=0.0, min_exclusive=True,
-          read_only=True),
-)
-
-
-def _signal(spec):
-    """Return the Signal of a ``profile`` value, or raise a ParameterError naming it."""
-    try:
-        return Signal(spec)
-    except ValueError:
-        raise ParameterError('profile', spec, FORMS) from None
 
 
 class SignalNode(Node):
@@ -37,10 +22,10 @@ class SignalNode(Node):
     def __init__(self, **kwargs):
         super().__init__('signal', **kwargs)
         self._binding = ParameterBinding(
-            self, PARAMETERS, check=lambda values: _signal(values['profile']),
+            self, all_parameters(), check=lambda values: profile_signal(values['profile']),
             on_change=self._on_change)
         refuse_unknown_overrides(self, 'the signal node')
-        self._signal = _signal(self._binding['profile'])
+        self._signal = profile_signal(self._binding['profile'])
         self._pub = self.create_publisher(Float64, 'signal', 10)
         self._start = self.get_clock().now()
         self.create_timer(self._binding['sample_time'], self._tick)
@@ -48,7 +33,7 @@ class SignalNode(Node):
     def _on_change(self, changed):
         """Switch to a new profile accepted at run time."""
         if 'profile' in changed:
-            self._signal = _signal(changed['profile'])
+            self._signal = profile_signal(changed['profile'])
 
     def _tick(self):
         """Publish the profile's value now."""

@@ -20,6 +20,7 @@ with :meth:`InputPolicy.record`, then the integrator calls
   on the frame grid is not felt by the frame that ends at it.
 """
 
+from dynsim_ros.numerics.integrators import INTEGRATORS
 import numpy as np
 
 
@@ -84,13 +85,15 @@ class Subframe(InputPolicy):
     def check(self, integrator):
         """Refuse a method with a stage at the frame end (real-time incompatible)."""
         if not integrator.realtime_compatible:
+            others = [f"'{name}'" for name in STREAM_POLICIES if name != self.name]
+            compatible = [name for name, cls in INTEGRATORS.items() if cls().realtime_compatible]
             raise PolicyError(
                 "input policy 'subframe' needs a real-time-compatible integrator, but "
                 f"'{integrator.name}' has a stage at the end of the frame "
                 f"(stage times {', '.join(f'{c:g}' for c in integrator.stage_times)}), "
                 'whose input sample does not exist yet when the result is due; use '
-                f"'hold', 'extrapolate_linear', 'extrapolate_quadratic' or 'delay' with it, "
-                'or a compatible method (euler, rk2_midpoint, rk3_rt, ab2-ab4, rtam2, zoh)')
+                f"{', '.join(others[:-1])} or {others[-1]} with it, or a compatible method "
+                f"({', '.join(compatible)})")
 
     def sample_times(self, integrator):
         """Return the integrator's stage times."""

@@ -85,14 +85,27 @@ class Simulation:
         """Return ``f(t, x, u)`` at the current frame."""
         return np.asarray(self.model.f(self.t, self.x, np.asarray(u, dtype=float)), float)
 
+    def replace(self, model=None, integrator=None, policy=None):
+        """
+        Use a new model, integrator and/or policy from the next frame on.
+
+        The state and the time stay.  The combination in force afterwards is
+        checked as a whole (so a model and the only method that can integrate
+        it may change together); a new model clears the integrator's history.
+        """
+        model = self.model if model is None else model
+        integrator = self.integrator if integrator is None else integrator
+        policy = self.policy if policy is None else policy
+        integrator.check(model)
+        policy.check(integrator)
+        if model is not self.model:
+            integrator.reset()
+        self.model, self.integrator, self.policy = model, integrator, policy
+
     def replace_model(self, model):
         """Use ``model`` from the next frame on, keeping the state and the time."""
-        self.integrator.check(model)
-        self.model = model
-        self.integrator.reset()
+        self.replace(model=model)
 
     def replace_integrator(self, integrator):
         """Use ``integrator`` from the next frame on, keeping the state and the time."""
-        integrator.check(self.model)
-        self.policy.check(integrator)
-        self.integrator = integrator
+        self.replace(integrator=integrator)

@@ -1,0 +1,76 @@
+"""
+Settings of the plant node besides the model's own parameters, ROS-free.
+
+The plant node declares its ROS parameters from these specs; the scenario
+reader, ``simulate`` and the loops import them, so each name, default and
+bound is written here only.
+"""
+
+from dynsim_ros.models import MODELS
+from dynsim_ros.numerics.integrators import INTEGRATORS
+from dynsim_ros.numerics.policies import STREAM_POLICIES
+from dynsim_ros.settings.params import Param, validate_all
+
+#: Parameters of the node itself (the model's come first).
+NODE_PARAMETERS = (
+    Param('integrator', 'rk4', 'fixed-step integration method', kind='str',
+          choices=tuple(INTEGRATORS)),
+    Param('step_size', 0.01, 'frame period: the simulated step and the timer period',
+          unit='s', minimum=1e-4, maximum=3600.0, read_only=True),
+    Param('input_policy', 'hold', 'how the integrator stages get their inputs from the '
+          'samples', kind='str', choices=tuple(STREAM_POLICIES)),
+    Param('publish_every', 1, 'publish every k-th frame', kind='int', minimum=1,
+          maximum=1_000_000),
+    Param('input_timeout', 0.0, 'an input older than this takes its failsafe value '
+          '(0 = never stale)', unit='s', minimum=0.0),
+    Param('failsafe_inputs', (), 'value of each input when stale or before its first '
+          'sample, one per input (empty = zeros)', kind='float_list'),
+    Param('max_catch_up_frames', 10, 'most frames one late wake-up runs before the plant '
+          'slips (real time)', kind='int', minimum=1, maximum=100_000),
+    Param('allow_unstable', False, 'run even when the step size is unstable for the '
+          'integrator on this plant', kind='bool'),
+    Param('diagnostics_period', 1.0, 'wall-clock period of the diagnostics', unit='s',
+          minimum=0.05, maximum=60.0, read_only=True),
+)
+
+#: Each node setting's spec, by name.
+SPECS = {spec.name: spec for spec in NODE_PARAMETERS}
+
+#: Each node setting's default, by name.
+DEFAULTS = {spec.name: spec.default for spec in NODE_PARAMETERS}
+
+#: Topic names a state, input or output may not have (the node's own topics).
+RESERVED_NAMES = ('state', 'diagnostics', 'clock', 'rosout', 'parameter_events')
+
+
+def executable(plant):
+    """Return the console script that runs the plant node of ``plant``: ``<plant>_plant``."""
+    return f'{plant}_plant'
+
+
+def all_parameters(plant):
+    """
+    Return every parameter the node of ``plant`` declares: the model's, then the node's.
+
+    Raises
+    ------
+    ValueError
+        For an unknown plant; the message lists the valid ones.
+
+    """
+    if plant not in MODELS:
+        raise ValueError(f"unknown plant '{plant}'; valid plants: {', '.join(MODELS)}")
+    return tuple(MODELS[plant].parameters) + NODE_PARAMETERS
+
+
+def validate(plant, values):
+    """
+    Return the node's validated parameter values (defaults for those not given).
+
+    Raises
+    ------
+    dynsim_ros.settings.params.ParameterError
+        For an unknown name or a value that is not allowed.
+
+    """
+    return validate_all(all_parameters(plant), values)

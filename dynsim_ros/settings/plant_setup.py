@@ -1,0 +1,162 @@
+"""
+The one plant setup: model, integrator, input policy and failsafe inputs, checked.
+
+:func:`setup_plant` is the recipe every consumer follows (the plant node at
+start and for a run-time change, ``simulate``, ``loop --offline`` and the
+scenario check of the online loop), so a combination is refused with the
+same message everywhere.  It checks, in this order: the model parameters,
+the reserved topic names, the failsafe inputs (one per input, each within
+its input's range), the integrator against the model, the policy against
+the integrator and the step size's stability.
+
+Operating point of the stability check: a nonlinear plant is linearised
+about its initial state and the inputs in force at ``t = 0``.  For an
+open-loop run with known input functions (``simulate``) those are the
+functions at ``t = 0``; for a node and the loops they are the failsafe
+inputs, which a node uses before its first sample (zeros by default).
+"""
+
+from dataclasses import dataclass
+
+from dynsim_ros.models import MODELS
+from dynsim_ros.numerics.integrators import make_integrator
+from dynsim_ros.numerics.integrators.stability import check_step
+from dynsim_ros.numerics.policies import make_policy
+from dynsim_ros.numerics.simulation import Simulation
+from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.settings.plant import DEFAULTS, RESERVED_NAMES
+import numpy as np
+
+#: Appended to the stability message when an unstable step runs anyway.
+UNSTABLE_NOTE = ' (running anyway: allow_unstable is true)'
+
+
+@dataclass(frozen=True)
+class PlantSetup:
+    """
+    A checked plant: what :func:`setup_plant` returns.
+
+    Attributes
+    ----------
+    plant : str
+        The plant name (a key of :data:`dynsim_ros.models.MODELS`).
+    model, integrator, policy
+        The new core objects (a policy of the ``input_policy`` named).
+    step_size : float
+        Frame length [s].
+    report : dynsim_ros.numerics.integrators.stability.StabilityReport
+        The stability verdict about the operating point.
+    failsafe : numpy.ndarray
+        The input vector before any sample (``failsafe_inputs`` or zeros).
+    operating_input : numpy.ndarray
+        The inputs the stability check linearised about.
+    inputs : callable or None
+        ``u(t)`` of an open-loop run, else None.
+
+    """
+
+    plant: str
+    model: object
+    integrator: object
+    policy: object
+    step_size: float
+    report: object
+    failsafe: np.ndarray
+    operating_input: np.ndarray
+    inputs: object = None
+
+    @property
+    def warning(self):
+        """Return the warning for an allowed unstable step, or ``''`` when stable."""
+        return '' if self.report.stable else self.report.message + UNSTABLE_NOTE
+
+    def simulation(self):
+        """Return a new :class:`~dynsim_ros.numerics.simulation.Simulation` of this setup."""
+        return Simulation(self.model, self.integrator, self.policy, self.step_size)
+
+
+def failsafe_vector(model, failsafe):
+    """
+    Return the input vector before any sample: ``failsafe`` checked, or zeros if empty.
+
+    Raises
+    ------
+    dynsim_ros.settings.params.ParameterError
+        Naming ``failsafe_inputs`` for a wrong length or a value out of its
+        input's range.
+
+    """
+    inputs = tuple(model.input_names)
+    failsafe = tuple(failsafe or ())
+    if failsafe and len(failsafe) != len(inputs):
+        raise ParameterError('failsafe_inputs', list(failsafe),
+                             f'one value per input ({", ".join(inputs)}), or empty')
+    for name, value in zip(inputs, failsafe):
+        low, high = model.input_range(name)
+        if not low <= value <= high:
+            raise ParameterError('failsafe_inputs', list(failsafe),
+                                 f"values within each input's range ({name}: "
+                                 f'[{low:g}, {high:g}])')
+    return np.array(failsafe if failsafe else [0.0] * len(inputs), dtype=float)
+
+
+def check_names(model):
+    """Raise a ParameterError when a state, input or output name is a node topic."""
+    for key, names in (('state_names', model.state_names), ('input_names', model.input_names),
+                       ('output_names', model.output_names)):
+        for name in names:
+            if name in RESERVED_NAMES:
+                raise ParameterError(key, list(names), 'names that are not topics of '
+                                     f'the node itself ({", ".join(RESERVED_NAMES)})')
+
+
+def setup_plant(plant, values, inputs=None):
+    """
+    Build and check the model, integrator, policy and failsafe inputs of a plant.
+
+    Parameters
+    ----------
+    plant : str
+        A name of :data:`dynsim_ros.models.MODELS`.
+    values : mapping
+        Validated values (:func:`dynsim_ros.settings.plant.validate`): the
+        model's parameters (any other name is refused by the model) and the
+        node settings ``integrator``,
+        ``step_size``, ``input_policy``, ``allow_unstable`` and
+        ``failsafe_inputs``; a node setting not given takes its default.
+    inputs : callable, optional
+        ``inputs(model)`` returns ``u(t)``, the known input of an open-loop
+        run (called once the model is built; it makes the ``exact`` policy
+        possible, and ``u(0)`` is the operating input); without it the
+        operating input is the failsafe vector.
+
+    Returns
+    -------
+    PlantSetup
+        The checked objects and the stability report.
+
+    Raises
+    ------
+    ValueError
+        For a combination that cannot run: a ParameterError, IntegratorError,
+        PolicyError or StabilityError whose message says why.
+
+    """
+    if plant not in MODELS:
+        raise ValueError(f"unknown plant '{plant}'; valid plants: {', '.join(MODELS)}")
+    cls = MODELS[plant]
+    settings = {name: values.get(name, default) for name, default in DEFAULTS.items()}
+    model = cls(**{k: v for k, v in values.items() if k not in DEFAULTS})
+    u = None if inputs is None else inputs(model)
+    check_names(model)
+    failsafe = failsafe_vector(model, settings['failsafe_inputs'])
+    integrator = make_integrator(settings['integrator'])
+    integrator.check(model)
+    policy = make_policy(settings['input_policy'], u)
+    policy.check(integrator)
+    u0 = failsafe if u is None else np.asarray(u(0.0), dtype=float)
+    with np.errstate(all='ignore'):
+        report = check_step(model, integrator, settings['step_size'],
+                            allow_unstable=settings['allow_unstable'], u=u0)
+    return PlantSetup(plant, model, integrator, policy, float(settings['step_size']), report,
+                      failsafe, u0, u)

@@ -1,0 +1,32 @@
+"""Settings of the signal node, ROS-free."""
+
+from dynsim_ros.numerics.signals import FORMS, Signal
+from dynsim_ros.settings.params import Param, ParameterError
+
+#: Parameters of the signal node.
+NODE_PARAMETERS = (
+    Param('profile', 'const:0', f'Signal SPEC of the time since start: {FORMS}', kind='str'),
+    Param('sample_time', 0.01, 'Publishing period', unit='s', minimum=0.0, min_exclusive=True,
+          read_only=True),
+)
+
+
+def all_parameters():
+    """Return every parameter the signal node declares."""
+    return NODE_PARAMETERS
+
+
+def profile_signal(spec):
+    """
+    Return the :class:`~dynsim_ros.numerics.signals.Signal` of a ``profile`` value.
+
+    Raises
+    ------
+    dynsim_ros.settings.params.ParameterError
+        Naming ``profile`` when ``spec`` is not a valid SPEC.
+
+    """
+    try:
+        return Signal(spec)
+    except ValueError:
+        raise ParameterError('profile', spec, FORMS) from None
