@@ -147,7 +147,7 @@ def test_model_and_method_change_together():
 
 
 def test_simulate_choices_are_the_registry():
-    """simulate's PLANT choices are the plant registry, in its order."""
+    """The PLANT choices of simulate are the plant registry, in its order."""
     action = next(a for a in build_parser()._actions if a.dest == 'plant')
     assert tuple(action.choices) == tuple(MODELS)
 
@@ -160,4 +160,3 @@ def test_installed_plant_executables_are_the_registry():
         assert callable(getattr(plant_node, f'main_{name}'))
         assert f'main_{name}' in plant_node.__all__
     assert not hasattr(plant_node, 'main_boiler')
-

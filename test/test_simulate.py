@@ -16,10 +16,11 @@ import subprocess
 import sys
 
 from conftest import installed, share
+from dynsim_ros.models import MODELS
 import pytest
 import yaml
 
-PLANTS = ('tank', 'two_tank', 'table', 'aircraft_pitch', 'lti')
+PLANTS = tuple(MODELS)
 FT = 0.3048
 # Example 1.2 in SI (spec section 10).
 TANK_SI = ['--set', 'area=0.9290304', '--set', 'resistance=1291.669',

@@ -147,7 +147,7 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
     duration = scenario.duration if duration is None else float(duration)
     step = scenario.step
     setup = plant_setup(scenario)
-    sim = setup.simulation()
+    sim = setup.simulation
     sensor = build_sensor(scenario)
     controller = build_controller(scenario)
     setpoint = scenario.setpoint_signal

@@ -212,7 +212,7 @@ class PlantNode(Node):
         self._report = setup.report
         self._h = setup.step_size
         self._h_ns = round(self._h * 1e9)
-        self._sim = setup.simulation()
+        self._sim = setup.simulation
         self._states, self._input_names, self._outputs = _names(setup.model)
         self._topics = tuple(dict.fromkeys(self._states + self._outputs))
         self._scheduler = FrameScheduler(self._h_ns, values['max_catch_up_frames'])

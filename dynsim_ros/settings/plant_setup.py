@@ -6,8 +6,10 @@ start and for a run-time change, ``simulate``, ``loop --offline`` and the
 scenario check of the online loop), so a combination is refused with the
 same message everywhere.  It checks, in this order: the model parameters,
 the reserved topic names, the failsafe inputs (one per input, each within
-its input's range), the integrator against the model, the policy against
-the integrator and the step size's stability.
+its input's range), the integrator against the model and the policy
+against the integrator (as the :class:`~dynsim_ros.numerics.simulation.Simulation`
+it builds does, the one place of those two checks), then the step size's
+stability.
 
 Operating point of the stability check: a nonlinear plant is linearised
 about its initial state and the inputs in force at ``t = 0``.  For an
@@ -42,6 +44,9 @@ class PlantSetup:
         The plant name (a key of :data:`dynsim_ros.models.MODELS`).
     model, integrator, policy
         The new core objects (a policy of the ``input_policy`` named).
+    simulation : dynsim_ros.numerics.simulation.Simulation
+        A new simulation of them at frame 0 (whose construction checks the
+        integrator against the model and the policy against the integrator).
     step_size : float
         Frame length [s].
     report : dynsim_ros.numerics.integrators.stability.StabilityReport
@@ -59,6 +64,7 @@ class PlantSetup:
     model: object
     integrator: object
     policy: object
+    simulation: Simulation
     step_size: float
     report: object
     failsafe: np.ndarray
@@ -69,10 +75,6 @@ class PlantSetup:
     def warning(self):
         """Return the warning for an allowed unstable step, or ``''`` when stable."""
         return '' if self.report.stable else self.report.message + UNSTABLE_NOTE
-
-    def simulation(self):
-        """Return a new :class:`~dynsim_ros.numerics.simulation.Simulation` of this setup."""
-        return Simulation(self.model, self.integrator, self.policy, self.step_size)
 
 
 def failsafe_vector(model, failsafe):
@@ -151,12 +153,12 @@ def setup_plant(plant, values, inputs=None):
     check_names(model)
     failsafe = failsafe_vector(model, settings['failsafe_inputs'])
     integrator = make_integrator(settings['integrator'])
-    integrator.check(model)
     policy = make_policy(settings['input_policy'], u)
-    policy.check(integrator)
+    step_size = float(settings['step_size'])
+    simulation = Simulation(model, integrator, policy, step_size)
     u0 = failsafe if u is None else np.asarray(u(0.0), dtype=float)
     with np.errstate(all='ignore'):
-        report = check_step(model, integrator, settings['step_size'],
+        report = check_step(model, integrator, step_size,
                             allow_unstable=settings['allow_unstable'], u=u0)
-    return PlantSetup(plant, model, integrator, policy, float(settings['step_size']), report,
+    return PlantSetup(plant, model, integrator, policy, simulation, step_size, report,
                       failsafe, u0, u)
