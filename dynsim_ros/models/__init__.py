@@ -1,8 +1,11 @@
 """
 Plant models, ROS-free, in SI units.
 
-``MODELS`` maps each plant name to its class; :func:`make_model` builds one
-from parameter values and says which names are valid when given a wrong one.
+``MODELS`` maps each plant name to its class: it is the plant registry, from
+which the plant executables, their entry points and ``simulate``'s choices
+are made (a new plant is its model file plus one entry here).
+:func:`model_class` and :func:`make_model` say which names are valid when
+given a wrong one.
 """
 
 from dynsim_ros.models.aircraft_pitch import AircraftPitch
@@ -14,7 +17,23 @@ from dynsim_ros.models.two_tank import TwoTank
 
 MODELS = {cls.name: cls for cls in (Tank, TwoTank, Table, AircraftPitch, LTI)}
 
-__all__ = ['MODELS', 'Model', 'make_model']
+__all__ = ['MODELS', 'Model', 'make_model', 'model_class']
+
+
+def model_class(name):
+    """
+    Return the model class of the plant called ``name``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name; the message lists the valid names.
+
+    """
+    try:
+        return MODELS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown plant '{name}'; valid plants: {', '.join(MODELS)}") from None
 
 
 def make_model(name, values=None):
@@ -29,8 +48,4 @@ def make_model(name, values=None):
         For a bad parameter.
 
     """
-    try:
-        cls = MODELS[name]
-    except KeyError:
-        raise ValueError(f"unknown plant '{name}'; valid plants: {', '.join(MODELS)}") from None
-    return cls(**(values or {}))
+    return model_class(name)(**(values or {}))

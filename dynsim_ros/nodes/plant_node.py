@@ -132,7 +132,7 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from dynsim_ros.models import MODELS
+from dynsim_ros.models import model_class, MODELS
 from dynsim_ros.nodes.common import (
     ParameterBinding, params_files, refuse_unknown_overrides, run_node, StartupError)
 from dynsim_ros.nodes.diagnostics import diagnostic_array
@@ -195,11 +195,13 @@ class PlantNode(Node):
     """
 
     def __init__(self, plant, node_name=None, **kwargs):
-        if plant not in MODELS:
-            raise StartupError(f"unknown plant '{plant}'; valid plants: {', '.join(MODELS)}")
+        try:
+            cls = model_class(plant)
+        except ValueError as err:
+            raise StartupError(str(err)) from None
         super().__init__(node_name or plant, **kwargs)
         self._plant = plant
-        self._cls = MODELS[plant]
+        self._cls = cls
         self._sim = None
         specs = all_parameters(plant)
         self._apply_bare_key_files(kwargs.get('cli_args'),

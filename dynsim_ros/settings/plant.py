@@ -6,7 +6,7 @@ reader, ``simulate`` and the loops import them, so each name, default and
 bound is written here only.
 """
 
-from dynsim_ros.models import MODELS
+from dynsim_ros.models import model_class
 from dynsim_ros.numerics.integrators import INTEGRATORS
 from dynsim_ros.numerics.policies import STREAM_POLICIES
 from dynsim_ros.settings.params import Param, validate_all
@@ -58,9 +58,7 @@ def all_parameters(plant):
         For an unknown plant; the message lists the valid ones.
 
     """
-    if plant not in MODELS:
-        raise ValueError(f"unknown plant '{plant}'; valid plants: {', '.join(MODELS)}")
-    return tuple(MODELS[plant].parameters) + NODE_PARAMETERS
+    return tuple(model_class(plant).parameters) + NODE_PARAMETERS
 
 
 def validate(plant, values):

@@ -20,7 +20,7 @@ inputs, which a node uses before its first sample (zeros by default).
 
 from dataclasses import dataclass
 
-from dynsim_ros.models import MODELS
+from dynsim_ros.models import make_model
 from dynsim_ros.numerics.integrators import make_integrator
 from dynsim_ros.numerics.integrators.stability import check_step
 from dynsim_ros.numerics.policies import make_policy
@@ -144,11 +144,8 @@ def setup_plant(plant, values, inputs=None):
         PolicyError or StabilityError whose message says why.
 
     """
-    if plant not in MODELS:
-        raise ValueError(f"unknown plant '{plant}'; valid plants: {', '.join(MODELS)}")
-    cls = MODELS[plant]
     settings = {name: values.get(name, default) for name, default in DEFAULTS.items()}
-    model = cls(**{k: v for k, v in values.items() if k not in DEFAULTS})
+    model = make_model(plant, {k: v for k, v in values.items() if k not in DEFAULTS})
     u = None if inputs is None else inputs(model)
     check_names(model)
     failsafe = failsafe_vector(model, settings['failsafe_inputs'])
