@@ -46,7 +46,7 @@ class Probe:
     def _on_diag(self, msg):
         """Keep the controller's statuses as (level, message, values dict)."""
         for status in msg.status:
-            if status.name == 'controller: controller':
+            if status.name == '/controller: controller':
                 values = {kv.key: kv.value for kv in status.values}
                 self.diagnostics.append((status.level, status.message, values))
 
@@ -248,3 +248,25 @@ def test_sigterm_exits_cleanly(ros):
             proc.kill()
             proc.communicate()
         node.destroy_node()
+
+
+def test_status_is_named_by_the_fully_qualified_name_in_a_namespace(ros):
+    """In /cell the status is '/cell/controller: controller', the loop monitor's name."""
+    node = ControllerNode(namespace='/cell', parameter_overrides=[
+        Parameter('type', value='pid'), Parameter('sample_time', value=0.05)])
+    probe = rclpy.create_node('probe')
+    names = []
+    probe.create_subscription(DiagnosticArray, '/diagnostics',
+                              lambda m: names.extend(s.name for s in m.status), 10)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    executor.add_node(probe)
+    try:
+        deadline = time.monotonic() + 10.0
+        while not names and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert names and set(names) == {'/cell/controller: controller'}, names
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        probe.destroy_node()

@@ -8,8 +8,9 @@ wake-up in real time, the rest are dropped by moving the anchor.
 
 import math
 
+from dynsim_ros.runtime.diagnostics import ERROR, OK, WARN
 from dynsim_ros.runtime.input_stream import InputStream
-from dynsim_ros.runtime.plant_health import assess, ERROR, OK, PAUSED, RUNNING, WARN
+from dynsim_ros.runtime.plant_health import assess, PAUSED, RUNNING
 from dynsim_ros.runtime.scheduling import Due, FrameScheduler
 from dynsim_ros.runtime.timing_stats import TimingStats, Window
 import numpy as np

@@ -47,9 +47,10 @@ class Harness:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.executor.add_node(self.probe)
+        status = self.node._status_pub.publisher
         assert self.spin(10.0, lambda: (self.input.get_subscription_count() > 0
                                         and self.node._publisher.get_subscription_count() > 0
-                                        and self.node._diagnostics.get_subscription_count() > 0))
+                                        and status.get_subscription_count() > 0))
 
     def _on_diag(self, msg):
         """Keep our node's diagnostic statuses."""
@@ -137,7 +138,7 @@ def test_nothing_before_the_first_input(harness):
     assert status.level == DiagnosticStatus.WARN
     assert 'no input' in status.message
     assert values['stale'] == 'true'
-    assert values['input age [s]'] == 'n/a'
+    assert values['input_age'] == 'n/a'
 
 
 def test_lag_step_response_sample_by_sample(harness):
@@ -186,7 +187,7 @@ def test_nan_rejected_and_counted(harness):
     assert status.level == DiagnosticStatus.WARN
     assert 'non-finite' in status.message
     assert h.spin(5.0, lambda: any(kv.value == '2' for s in rejected() for kv in s.values
-                                   if kv.key == 'rejected (non-finite input)'))
+                                   if kv.key == 'rejected'))
 
 
 def test_diagnostics_rate_age_and_stale(harness):
@@ -206,19 +207,19 @@ def test_diagnostics_rate_age_and_stale(harness):
     h.spin(2.5, lambda: feed() or len(h.diagnostics) >= count + 2)
     status, values = h.diagnostics[-1], {kv.key: kv.value for kv in h.diagnostics[-1].values}
     assert status.level == DiagnosticStatus.OK
-    assert 0.5 / period < float(values['publish rate [Hz]']) < 1.5 / period
-    assert float(values['expected rate [Hz]']) == pytest.approx(1.0 / period)
-    assert float(values['input age [s]']) < 0.3
+    assert 0.5 / period < float(values['publish_rate']) < 1.5 / period
+    assert float(values['expected_rate']) == pytest.approx(1.0 / period)
+    assert float(values['input_age']) < 0.3
     assert values['stale'] == 'false'
-    for key in ('inputs received', 'samples', 'published', 'dropped (dropout)',
-                'rejected (non-finite input)'):
+    for key in ('inputs_received', 'samples', 'published', 'dropped',
+                'rejected'):
         assert int(values[key]) >= 0
-    assert values['dropped (dropout)'] == '0'
+    assert values['dropped'] == '0'
     ticking[0] = False
     h.spin(1.0)
     status, values = h.next_status()
     assert values['stale'] == 'true'
-    assert float(values['input age [s]']) > 0.3
+    assert float(values['input_age']) > 0.3
     assert status.level == DiagnosticStatus.WARN
     assert 'stale' in status.message
 
@@ -231,7 +232,7 @@ def test_dropout_counted(harness):
     assert 0 < h.node.sensor.dropped < h.node.sensor.samples
     assert h.node.published + h.node.sensor.dropped == h.node.sensor.samples
     _, values = h.next_status()
-    assert int(values['dropped (dropout)']) >= 1
+    assert int(values['dropped']) >= 1
 
 
 def test_runtime_parameter_changes(harness):

@@ -5,6 +5,7 @@ import time
 
 from builtin_interfaces.msg import Time
 from conftest import installed
+from diagnostic_msgs.msg import DiagnosticArray
 from dynsim_ros.nodes.signal_node import SignalNode
 import pytest
 import rclpy
@@ -62,6 +63,24 @@ def test_publishes_the_step_profile_on_the_remapped_topic(ros):
         # About 0.8 s / 0.05 s = 16 samples of V0 (loose bounds: a shared machine).
         assert 6 <= first_high <= 17
         assert elapsed > 0.8
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        probe.destroy_node()
+
+
+def test_status_on_diagnostics(ros):
+    """One status '<fqn>: signal' with the profile, sample time, last value and count."""
+    executor, node, probe, got = start('signal', profile='const:2.5', sample_time=0.05)
+    statuses = []
+    probe.create_subscription(DiagnosticArray, '/diagnostics', lambda m: statuses.extend(
+        s for s in m.status if s.name == '/signal: signal'), 10)
+    try:
+        assert spin_until(executor, lambda: statuses and statuses[-1].message == 'publishing')
+        values = {kv.key: kv.value for kv in statuses[-1].values}
+        assert values['profile'] == 'const:2.5' and values['sample_time'] == '0.05'
+        assert values['value'] == '2.5' and int(values['published']) >= 1
+        assert statuses[-1].level == bytes([0])
     finally:
         executor.shutdown()
         node.destroy_node()

@@ -2,7 +2,7 @@
 The text report of a closed-loop run: metrics, verdicts and real-time health.
 
 :func:`format_report` turns a scenario, its :class:`Evaluation` and (online)
-the health summary of :mod:`dynsim_ros.loop.online` into lines for a
+the health summary of :mod:`dynsim_ros.loop.health` into lines for a
 terminal; :func:`format_summary` gives one line per scenario for ``loop all``.
 Signal values (the step, peaks, final value, setpoint, commands) carry the
 plant model's SI unit of their signal (:meth:`Scenario.unit`); times are in
@@ -10,6 +10,8 @@ seconds, the overshoot and the steady-state error in percent of the step.
 """
 
 import math
+
+from dynsim_ros.runtime.diagnostics import NOT_AVAILABLE, PlantKeys
 
 
 def _num(value, unit='', digits=4):
@@ -89,20 +91,21 @@ def verdict_lines(evaluation, command_unit=''):
 
 
 def health_lines(health):
-    """Return the lines of an online run's real-time health (see online.Health)."""
-    d = health.plant
+    """Return the lines of an online run's real-time health (a loop.health.Health)."""
+    d, k = health.plant, PlantKeys
     w, b = health.window, health.before_step
+    na = NOT_AVAILABLE
     lines = [
-        f"  plant frames            {d.get('frames_run', 'n/a')} run; after the step: "
-        f"{w.get('late_callbacks', 'n/a')} late wake-ups (> half a frame), "
-        f"{w.get('catch_up_frames', 'n/a')} caught up, {w.get('slips', 'n/a')} slips "
-        f"({w.get('slipped_frames', 'n/a')} frames slipped)",
-        f"  before the step         {b.get('late_callbacks', 'n/a')} late wake-ups, "
-        f"{b.get('slips', 'n/a')} slips ({b.get('slipped_frames', 'n/a')} frames; the loop "
+        f'  plant frames            {d.get(k.FRAMES_RUN, na)} run; after the step: '
+        f'{w.get(k.LATE_CALLBACKS, na)} late wake-ups (> half a frame), '
+        f'{w.get(k.CATCH_UP_FRAMES, na)} caught up, {w.get(k.SLIPS, na)} slips '
+        f'({w.get(k.SLIPPED_FRAMES, na)} frames slipped)',
+        f'  before the step         {b.get(k.LATE_CALLBACKS, na)} late wake-ups, '
+        f'{b.get(k.SLIPS, na)} slips ({b.get(k.SLIPPED_FRAMES, na)} frames; the loop '
         'is at rest and not judged then)',
-        f"  plant lateness          p50 {_ms(d.get('lateness_p50'))}, "
-        f"p99 {_ms(d.get('lateness_p99'))}, max {_ms(d.get('lateness_max'))}; "
-        f"compute mean {_ms(d.get('compute_mean'))}, max {_ms(d.get('compute_max'))}",
+        f'  plant lateness          p50 {_ms(d.get(k.LATENESS_P50))}, '
+        f'p99 {_ms(d.get(k.LATENESS_P99))}, max {_ms(d.get(k.LATENESS_MAX))}; '
+        f'compute mean {_ms(d.get(k.COMPUTE_MEAN))}, max {_ms(d.get(k.COMPUTE_MAX))}',
         f'  real-time factor        {_fixed(health.rtf_min)} (lowest plant window), '
         f'{_fixed(health.rtf_stamps)} (frame stamps vs arrival, judged window)',
         f'  state messages          {health.frames_received} received, '
@@ -149,7 +152,7 @@ def format_report(scenario, trace, evaluation, health=None):
         The run's signals (for its mode and note).
     evaluation : dynsim_ros.loop.evaluation.Evaluation
         Metrics and verdicts.
-    health : dynsim_ros.loop.online.Health, optional
+    health : dynsim_ros.loop.health.Health, optional
         An online run's health.
 
     """

@@ -25,6 +25,9 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 import yaml
 
+#: Shortest interval between two repeated warnings of one kind [s].
+WARN_PERIOD = 5.0
+
 _ROS_TYPES = {
     'float': ParameterType.PARAMETER_DOUBLE, 'int': ParameterType.PARAMETER_INTEGER,
     'bool': ParameterType.PARAMETER_BOOL, 'str': ParameterType.PARAMETER_STRING,

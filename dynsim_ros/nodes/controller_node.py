@@ -28,16 +28,16 @@ NaN and infinite samples are ignored, counted and warned about (throttled).
 ``/diagnostics`` gets a status about once a second (steady clock).
 """
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from dynsim_ros.control import controller_class, CONTROLLER_TYPES
 from dynsim_ros.nodes.common import (
-    finite, ParameterBinding, refuse_unknown_overrides, run_node)
+    finite, ParameterBinding, refuse_unknown_overrides, run_node, WARN_PERIOD)
+from dynsim_ros.nodes.diagnostics import StatusPublisher
+from dynsim_ros.runtime.diagnostics import (
+    CONTROLLER, ControllerKeys, ERROR, OK, STATUS_PERIOD, WARN)
 from dynsim_ros.settings.controller import NODE_PARAMETERS, setpoint_signal, TYPE_PARAMETER
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Float64
-
-_WARN_PERIOD = 5.0  # s between repeated warnings about rejected samples
 
 
 class ControllerNode(Node):
@@ -77,14 +77,15 @@ class ControllerNode(Node):
         self._setpoint_pub = None
         if self._profile is not None:
             self._setpoint_pub = self.create_publisher(Float64, 'setpoint', 10)
-        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._status_pub = StatusPublisher(self, CONTROLLER,
+                                           hardware_id=self.get_fully_qualified_name())
         self.create_subscription(Float64, 'measurement', self._on_measurement, 10)
         self.create_subscription(Float64, 'setpoint', self._on_setpoint, 10)
 
         self._start = self.get_clock().now()
         self._diag_last = (self._start, 0)
         self.create_timer(self.controller.sample_time, self._tick)
-        self.create_timer(1.0, self._publish_diagnostics,
+        self.create_timer(STATUS_PERIOD, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f'{self._type} controller, sample time {self.controller.sample_time:g} s, '
@@ -135,7 +136,7 @@ class ControllerNode(Node):
         self.counts[key] += 1
         self.get_logger().warning(
             f'ignoring non-finite {kind} {value!r} ({self.counts[key]} so far)',
-            throttle_duration_sec=_WARN_PERIOD)
+            throttle_duration_sec=WARN_PERIOD)
         return False
 
     def _on_measurement(self, msg):
@@ -204,7 +205,7 @@ class ControllerNode(Node):
     # Diagnostics --------------------------------------------------------------
 
     def diagnostic_status(self):
-        """Return the node's current DiagnosticStatus."""
+        """Return the node's current ``(level, message, values)``."""
         values = self._binding.values
         now = self.get_clock().now()
         last_time, last_count = self._diag_last
@@ -213,47 +214,42 @@ class ControllerNode(Node):
         self._diag_last = (now, self.counts['commands'])
         age = self.measurement_age(now)
         stale = self.action in ('hold', 'failsafe')
-        status = DiagnosticStatus(name=f'{self.get_name()}: controller',
-                                  hardware_id=self.get_fully_qualified_name())
         if self.action == 'waiting':
-            status.level = DiagnosticStatus.WARN
-            status.message = ('no measurement yet: publishing failsafe_command '
-                              f"{values['failsafe_command']:g}")
+            level = WARN
+            message = ('no measurement yet: publishing failsafe_command '
+                       f"{values['failsafe_command']:g}")
         elif stale:
-            status.level = DiagnosticStatus.ERROR
-            status.message = (f'measurement stale ({age:.3f} s old): '
-                              + ('holding the last command' if self.action == 'hold'
-                                 else 'publishing failsafe_command '
-                                 f"{values['failsafe_command']:g}"))
+            level = ERROR
+            message = (f'measurement stale ({age:.3f} s old): '
+                       + ('holding the last command' if self.action == 'hold'
+                          else f"publishing failsafe_command {values['failsafe_command']:g}"))
         else:
-            status.level = DiagnosticStatus.OK
-            status.message = 'controlling' + (' (command saturated)'
-                                              if self.controller.saturated else '')
+            level = OK
+            message = 'controlling' + (' (command saturated)'
+                                       if self.controller.saturated else '')
+        k = ControllerKeys
         fields = {
-            'type': self._type,
-            'sample_time': f'{self.controller.sample_time:g}',
-            'command_rate': f'{rate:.3f}',
-            'commands_published': self.counts['commands'],
-            'command': f'{self.command:.9g}',
-            'setpoint': f'{self.setpoint:.9g}',
-            'setpoint_source': 'profile' if self._profile is not None else 'topic',
-            'measurement_age': 'none' if age is None else f'{age:.3f}',
-            'measurement_timeout': f"{values['measurement_timeout']:g}",
-            'stale': str(stale).lower(),
-            'stale_action': values['stale_action'],
-            'action': self.action,
-            'saturated_commands': self.counts['saturated'],
-            'rejected_measurements': self.counts['rejected_measurements'],
-            'rejected_setpoints': self.counts['rejected_setpoints'],
+            k.TYPE: self._type,
+            k.SAMPLE_TIME: f'{self.controller.sample_time:g}',
+            k.COMMAND_RATE: f'{rate:.3f}',
+            k.COMMANDS_PUBLISHED: self.counts['commands'],
+            k.COMMAND: f'{self.command:.9g}',
+            k.SETPOINT: f'{self.setpoint:.9g}',
+            k.SETPOINT_SOURCE: 'profile' if self._profile is not None else 'topic',
+            k.MEASUREMENT_AGE: 'none' if age is None else f'{age:.3f}',
+            k.MEASUREMENT_TIMEOUT: f"{values['measurement_timeout']:g}",
+            k.STALE: stale,
+            k.STALE_ACTION: values['stale_action'],
+            k.ACTION: self.action,
+            k.SATURATED_COMMANDS: self.counts['saturated'],
+            k.REJECTED_MEASUREMENTS: self.counts['rejected_measurements'],
+            k.REJECTED_SETPOINTS: self.counts['rejected_setpoints'],
         }
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in fields.items()]
-        return status
+        return level, message, fields
 
     def _publish_diagnostics(self):
         """Publish the status on ``/diagnostics``."""
-        msg = DiagnosticArray(status=[self.diagnostic_status()])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(msg)
+        self._status_pub.publish(*self.diagnostic_status())
 
 
 def main(args=None):

@@ -1,29 +1,16 @@
 """
-The plant node's health as a ``diagnostic_msgs/msg/DiagnosticArray``.
+A node's status on ``/diagnostics``, by the contract of :mod:`dynsim_ros.runtime.diagnostics`.
 
-The verdict comes from the ROS-free :func:`dynsim_ros.runtime.plant_health.assess`;
-this module only formats values and fills in the message.
+Every dynsim_ros node publishes through :class:`StatusPublisher`: one
+``diagnostic_msgs/msg/DiagnosticArray`` with one status named
+``<node fqn>: <role>``, values formatted by :func:`dynsim_ros.runtime.diagnostics.text`.
 """
 
-import math
-
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from dynsim_ros.runtime.diagnostics import status_name, text
 
-
-def text(value):
-    """
-    Return a diagnostics value as text.
-
-    Floats get up to 6 significant digits (``inf`` for an infinite one),
-    booleans ``true``/``false``, None ``n/a``; anything else ``str()``.
-    """
-    if value is None:
-        return 'n/a'
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, float):
-        return 'inf' if math.isinf(value) else f'{value:.6g}'
-    return str(value)
+#: The absolute topic of every status.
+TOPIC = '/diagnostics'
 
 
 def diagnostic_array(stamp, name, hardware_id, level, message, values):
@@ -37,16 +24,45 @@ def diagnostic_array(stamp, name, hardware_id, level, message, values):
     name, hardware_id : str
         Status name and hardware id.
     level : int
-        ``DiagnosticStatus`` level (OK, WARN, ERROR).
+        Level (``OK``, ``WARN``, ``ERROR`` of :mod:`dynsim_ros.runtime.diagnostics`).
     message : str
         One-line summary.
-    values : sequence of (str, object)
-        Key and value pairs, formatted with :func:`text`.
+    values : dict or sequence of (str, object)
+        Keys and values, formatted with :func:`dynsim_ros.runtime.diagnostics.text`.
 
     """
+    pairs = values.items() if isinstance(values, dict) else values
     status = DiagnosticStatus(
-        level=bytes([level]), name=name, message=message, hardware_id=hardware_id,
-        values=[KeyValue(key=key, value=text(value)) for key, value in values])
+        level=bytes([int(level)]), name=name, message=message, hardware_id=hardware_id,
+        values=[KeyValue(key=key, value=text(value)) for key, value in pairs])
     array = DiagnosticArray(status=[status])
     array.header.stamp = stamp
     return array
+
+
+class StatusPublisher:
+    """
+    A node's one status on ``/diagnostics``.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The publishing node; its fully qualified name names the status.
+    role : str
+        One of :data:`dynsim_ros.runtime.diagnostics.ROLES`.
+    hardware_id : str, optional
+        The status's hardware id (default: the node name).
+
+    """
+
+    def __init__(self, node, role, hardware_id=None):
+        self._node = node
+        self.name = status_name(node.get_fully_qualified_name(), role)
+        self.hardware_id = node.get_name() if hardware_id is None else hardware_id
+        self.publisher = node.create_publisher(DiagnosticArray, TOPIC, 10)
+
+    def publish(self, level, message, values):
+        """Publish one status stamped with the node clock's time."""
+        stamp = self._node.get_clock().now().to_msg()
+        self.publisher.publish(diagnostic_array(stamp, self.name, self.hardware_id, level,
+                                                message, values))

@@ -131,11 +131,12 @@ Ctrl-C or SIGTERM end the node with status 0.
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
 from dynsim_ros.models import model_class, MODELS
 from dynsim_ros.nodes.common import (
-    ParameterBinding, params_files, refuse_unknown_overrides, run_node, StartupError)
-from dynsim_ros.nodes.diagnostics import diagnostic_array
+    ParameterBinding, params_files, refuse_unknown_overrides, run_node, StartupError,
+    WARN_PERIOD)
+from dynsim_ros.nodes.diagnostics import StatusPublisher
+from dynsim_ros.runtime.diagnostics import input_key, PLANT, PlantKeys
 from dynsim_ros.runtime.input_stream import InputStream
 from dynsim_ros.runtime.plant_health import assess, FAULT, PAUSED, RUNNING, WAITING
 from dynsim_ros.runtime.scheduling import FrameScheduler
@@ -158,9 +159,6 @@ from std_srvs.srv import SetBool, Trigger
 #: frames (a late wake-up, a /clock step of many frames) reaches a
 #: subscriber whose own queue is deep enough.
 FRAME_QUEUE = 1000
-
-#: Shortest interval between two repeated warnings of one kind [s].
-WARN_PERIOD = 5.0
 
 
 def _names(model):
@@ -230,7 +228,7 @@ class PlantNode(Node):
         self._state_pub = self.create_publisher(JointState, 'state', FRAME_QUEUE)
         self._value_pubs = {name: self.create_publisher(Float64, name, FRAME_QUEUE)
                             for name in self._topics}
-        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._status_pub = StatusPublisher(self, PLANT)
         self._subs = [self.create_subscription(
             Float64, name, lambda msg, name=name: self._on_input(name, msg), 10)
             for name in self._input_names]
@@ -583,35 +581,33 @@ class PlantNode(Node):
         lateness = stats.lateness() or (None, None, None)
         compute = stats.compute() or (None, None)
         r = self._report
+        k = PlantKeys
         values = [
-            ('plant', self._plant), ('mode', mode),
-            ('simulated_time', max(sched.next_frame - 1, 0) * self._h),
-            ('integrator', self._params['integrator']),
-            ('input_policy', self._params['input_policy']),
-            ('step_size', self._h), ('max_stable_step', float(r.max_step)),
-            ('stability_margin', float(r.margin)),
-            ('frames_run', stats.frames), ('late_callbacks', stats.late_callbacks),
-            ('catch_up_frames', stats.catch_up_frames), ('slips', stats.slips),
-            ('slipped_frames', stats.dropped_frames),
-            ('clock_jumps_back', stats.backward_jumps),
-            ('lateness_p50', lateness[0]), ('lateness_p99', lateness[1]),
-            ('lateness_max', lateness[2]),
-            ('compute_mean', compute[0]), ('compute_max', compute[1]),
-            ('real_time_factor', window.real_time_factor),
+            (k.PLANT, self._plant), (k.MODE, mode),
+            (k.SIMULATED_TIME, max(sched.next_frame - 1, 0) * self._h),
+            (k.INTEGRATOR, self._params['integrator']),
+            (k.INPUT_POLICY, self._params['input_policy']),
+            (k.STEP_SIZE, self._h), (k.MAX_STABLE_STEP, float(r.max_step)),
+            (k.STABILITY_MARGIN, float(r.margin)),
+            (k.FRAMES_RUN, stats.frames), (k.LATE_CALLBACKS, stats.late_callbacks),
+            (k.CATCH_UP_FRAMES, stats.catch_up_frames), (k.SLIPS, stats.slips),
+            (k.SLIPPED_FRAMES, stats.dropped_frames),
+            (k.CLOCK_JUMPS_BACK, stats.backward_jumps),
+            (k.LATENESS_P50, lateness[0]), (k.LATENESS_P99, lateness[1]),
+            (k.LATENESS_MAX, lateness[2]),
+            (k.COMPUTE_MEAN, compute[0]), (k.COMPUTE_MAX, compute[1]),
+            (k.REAL_TIME_FACTOR, window.real_time_factor),
         ]
         for name in self._input_names:
-            values += [(f'input_age.{name}', inputs.age(name, now)),
-                       (f'input_stale.{name}', inputs.stale(name, now)),
-                       (f'input_rejected.{name}', inputs.rejected[name])]
-        values += [('model_health', '; '.join(notes) or 'ok'), ('fault', self._fault or '')]
+            values += [(input_key(k.INPUT_AGE, name), inputs.age(name, now)),
+                       (input_key(k.INPUT_STALE, name), inputs.stale(name, now)),
+                       (input_key(k.INPUT_REJECTED, name), inputs.rejected[name])]
+        values += [(k.MODEL_HEALTH, '; '.join(notes) or 'ok'), (k.FAULT, self._fault or '')]
         return level, message, values
 
     def _publish_diagnostics(self):
         """Diagnostics timer: publish the health as a DiagnosticArray."""
-        level, message, values = self.health()
-        self._diag_pub.publish(diagnostic_array(
-            self.get_clock().now().to_msg(), f'{self.get_fully_qualified_name()}: plant',
-            self.get_name(), level, message, values))
+        self._status_pub.publish(*self.health())
 
 
 def _entry_point(plant):

@@ -35,20 +35,16 @@ A bad parameter at start is one ``error:`` line and exit status 2; Ctrl-C
 or SIGTERM end the node with status 0.
 """
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from dynsim_ros.nodes.common import (
-    finite, ParameterBinding, refuse_unknown_overrides, run_node)
+    finite, ParameterBinding, refuse_unknown_overrides, run_node, WARN_PERIOD)
+from dynsim_ros.nodes.diagnostics import StatusPublisher
+from dynsim_ros.runtime.diagnostics import (
+    NOT_AVAILABLE, OK, SENSOR, SensorKeys, STATUS_PERIOD, WARN)
 from dynsim_ros.sensors import SensorModel
 from dynsim_ros.settings.sensor import all_parameters
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Float64
-
-#: Wall-clock period of the diagnostics [s].
-DIAGNOSTICS_PERIOD = 1.0
-
-#: Shortest interval between two warnings about non-finite inputs [s].
-WARN_PERIOD = 5.0
 
 _MODEL_NAMES = tuple(p.name for p in SensorModel.parameters)
 
@@ -92,10 +88,10 @@ class SensorNode(Node):
         self._report = None
         self._rejected_reported = 0
         self._publisher = self.create_publisher(Float64, 'measurement', 10)
-        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._status_pub = StatusPublisher(self, SENSOR, hardware_id='dynsim_ros sensor')
         self.create_subscription(Float64, 'input', self._on_input, 10)
         self.create_timer(self._binding['sample_time'], self._on_sample)
-        self.create_timer(DIAGNOSTICS_PERIOD, self._on_diagnostics,
+        self.create_timer(STATUS_PERIOD, self._on_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _changed(self, changed):
@@ -156,29 +152,24 @@ class SensorNode(Node):
             problems.append(f'input stale ({age:.3g} s old)')
         if new_rejected:
             problems.append(f'{new_rejected} non-finite input sample(s) ignored')
-        level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
+        level = WARN if problems else OK
         message = '; '.join(problems) or 'measuring'
 
         period = self._binding['sample_time']
+        k = SensorKeys
         values = {
-            'publish rate [Hz]': 'n/a' if rate is None else f'{rate:.4g}',
-            'expected rate [Hz]': f'{1.0 / period:.4g}',
-            'input age [s]': 'n/a' if age is None else f'{age:.4g}',
-            'stale': 'true' if stale else 'false',
-            'stale timeout [s]': f'{timeout:.4g}',
-            'inputs received': str(self.received),
-            'samples': str(self.sensor.samples),
-            'published': str(self.published),
-            'dropped (dropout)': str(self.sensor.dropped),
-            'rejected (non-finite input)': str(self.rejected),
+            k.PUBLISH_RATE: NOT_AVAILABLE if rate is None else f'{rate:.4g}',
+            k.EXPECTED_RATE: f'{1.0 / period:.4g}',
+            k.INPUT_AGE: NOT_AVAILABLE if age is None else f'{age:.4g}',
+            k.STALE: stale,
+            k.STALE_TIMEOUT: f'{timeout:.4g}',
+            k.INPUTS_RECEIVED: self.received,
+            k.SAMPLES: self.sensor.samples,
+            k.PUBLISHED: self.published,
+            k.DROPPED: self.sensor.dropped,
+            k.REJECTED: self.rejected,
         }
-        status = DiagnosticStatus(
-            level=level, name=f'{self.get_fully_qualified_name()}: sensor',
-            message=message, hardware_id='dynsim_ros sensor',
-            values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = now.to_msg()
-        self._diagnostics.publish(array)
+        self._status_pub.publish(level, message, values)
 
 
 def main(args=None):

@@ -11,7 +11,10 @@ at run time; the time base stays the node's start.
 """
 
 from dynsim_ros.nodes.common import ParameterBinding, refuse_unknown_overrides, run_node
+from dynsim_ros.nodes.diagnostics import StatusPublisher
+from dynsim_ros.runtime.diagnostics import OK, SIGNAL, SignalKeys, STATUS_PERIOD
 from dynsim_ros.settings.signal_source import all_parameters, profile_signal
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
@@ -27,8 +30,13 @@ class SignalNode(Node):
         refuse_unknown_overrides(self, 'the signal node')
         self._signal = profile_signal(self._binding['profile'])
         self._pub = self.create_publisher(Float64, 'signal', 10)
+        self._status_pub = StatusPublisher(self, SIGNAL)
+        self.value = None
+        self.published = 0
         self._start = self.get_clock().now()
         self.create_timer(self._binding['sample_time'], self._tick)
+        self.create_timer(STATUS_PERIOD, self._publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_change(self, changed):
         """Switch to a new profile accepted at run time."""
@@ -38,7 +46,16 @@ class SignalNode(Node):
     def _tick(self):
         """Publish the profile's value now."""
         t = (self.get_clock().now() - self._start).nanoseconds * 1e-9
-        self._pub.publish(Float64(data=float(self._signal(t))))
+        self.value = float(self._signal(t))
+        self._pub.publish(Float64(data=self.value))
+        self.published += 1
+
+    def _publish_diagnostics(self):
+        """Publish the status on ``/diagnostics`` (always OK: the signal cannot fail)."""
+        k = SignalKeys
+        self._status_pub.publish(OK, 'publishing' if self.published else 'starting', {
+            k.PROFILE: self._signal.spec, k.SAMPLE_TIME: self._binding['sample_time'],
+            k.VALUE: self.value, k.PUBLISHED: self.published})
 
 
 def main(args=None):

@@ -2,8 +2,8 @@
 The health verdict of a running plant, without ROS.
 
 :func:`assess` turns what a plant node knows into a level and a one-line
-message, with these thresholds (the levels are those of
-``diagnostic_msgs/msg/DiagnosticStatus``):
+message, with these thresholds (the levels of
+:mod:`dynsim_ros.runtime.diagnostics`):
 
 - ``ERROR``: the plant is in its fault state (its state, outputs or
   derivative stopped being finite, or the model failed); it stays there
@@ -19,8 +19,7 @@ message, with these thresholds (the levels are those of
   message but do not raise the level.
 """
 
-#: Levels, as in diagnostic_msgs/msg/DiagnosticStatus.
-OK, WARN, ERROR = 0, 1, 2
+from dynsim_ros.runtime.diagnostics import ERROR, OK, WARN
 
 #: Largest accepted deviation of the real-time factor from 1 (5 %).
 RTF_TOLERANCE = 0.05
