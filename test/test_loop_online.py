@@ -35,13 +35,13 @@ The durations are shortened (tank 8 s, aircraft 10 s, table 2 s after the
 step) so that all runs take well under two minutes.
 """
 
-import math
 import re
 import subprocess
 
 from conftest import installed
 from dynsim_ros.loop import offline, online
 from dynsim_ros.loop.evaluation import evaluate
+from dynsim_ros.loop.processes import OnlineError
 from dynsim_ros.loop.scenario import load_scenario
 import numpy as np
 import pytest
@@ -157,7 +157,7 @@ def test_a_node_that_fails_to_start_is_reported(tmp_path):
     bad.write_text('/tank/tank:\n  ros__parameters:\n    area: -1.0\n')
     # Past the loader's own checks: only the plant node gets to refuse the file.
     scenario.files = scenario.files + (str(bad),)
-    with pytest.raises(online.OnlineError) as err:
+    with pytest.raises(OnlineError) as err:
         online.run(scenario)
     message = str(err.value)
     assert 'node tank (tank_plant) exited with status 2' in message
@@ -173,20 +173,3 @@ def test_cli_refuses_bad_parameters_before_starting_nodes(tmp_path):
     assert res.returncode == 2
     assert "parameter 'output_max'" in res.stderr and 'Traceback' not in res.stderr
     assert 'starting' not in res.stdout
-
-
-def test_latency_definitions_on_synthetic_times():
-    """Each latency pairs the events the module docstring defines."""
-    stamps = np.arange(0.0, 1.0, 0.01)          # plant frames every 10 ms
-    meas = np.array([0.1034, 0.1234])           # measurements
-    cmds = np.array([0.1100, 0.1300])           # commands after them
-    lat = online.latencies(stamps, meas, cmds, 0.0, 1.0)
-    assert lat['plant_sensor'] == pytest.approx([0.0034, 0.0034])
-    assert lat['sensor_command'] == pytest.approx([0.0066, 0.0066])
-    # The frame at 0.11 samples the command that arrived at 0.1100 (due at or after it).
-    assert lat['command_plant'] == pytest.approx([0.0, 0.0], abs=1e-12)
-    assert lat['loop'] == pytest.approx([0.0066, 0.0066])
-    late = online.latencies(stamps, meas, cmds + 0.0005, 0.0, 1.0)
-    assert late['command_plant'] == pytest.approx([0.0095, 0.0095])
-    assert late['loop'] == pytest.approx([0.0166, 0.0166])
-    assert math.isclose(sum(late['loop']) / 2, 0.0166)

@@ -99,10 +99,11 @@ def _run_one(name, args):
             trace = offline.run(scenario, transport=args.transport)
         else:
             from dynsim_ros.loop import online
+            from dynsim_ros.loop.processes import OnlineError
             try:
                 trace, health = online.run(
                     scenario, log=lambda text: print(f'[{name}] {text}', flush=True))
-            except online.OnlineError as err:
+            except OnlineError as err:
                 print(f'loop: error: {name}: {err}', file=sys.stderr, flush=True)
                 return UNHEALTHY, 'error', '-'
         evaluation = evaluate(scenario, trace, passive)

@@ -7,10 +7,15 @@ Closed-loop scenarios: configuration, offline runner, online runner, report.
 - :mod:`dynsim_ros.loop.offline`: the same loop with the core objects and no
   ROS, as fast as possible, with a stated transport model.
 - :mod:`dynsim_ros.loop.online`: the nodes as processes in real time,
-  recorded over topics; real-time health and latencies (imports rclpy).
+  recorded over topics (imports rclpy), with
+  :mod:`dynsim_ros.loop.processes` (the node processes) and
+  :mod:`dynsim_ros.loop.monitor` (the rclpy recorder).
+- :mod:`dynsim_ros.loop.health`: real-time health and latencies of an
+  online run from its records (numpy only).
 - :mod:`dynsim_ros.loop.traces`: the recorded signals of a run.
 - :mod:`dynsim_ros.loop.evaluation`: step metrics and requirement verdicts.
 - :mod:`dynsim_ros.loop.report`: the text report.
 
-Only :mod:`dynsim_ros.loop.online` needs ROS; nothing here imports it.
+Only :mod:`dynsim_ros.loop.online` and :mod:`dynsim_ros.loop.monitor` need ROS;
+nothing here imports them.
 """

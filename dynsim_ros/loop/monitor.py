@@ -1,0 +1,168 @@
+"""
+The loop monitor: an rclpy node that records a scenario's topics and statuses.
+
+:class:`Monitor` lives in the scenario's namespace as ``loop_monitor`` and
+keeps every sample with its arrival time; :class:`MonitorThread` spins it in
+its own rclpy context on a background thread; :func:`lacking` says what a
+just-started node has not yet shown in the ROS graph or on its topics.
+"""
+
+import math
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from dynsim_ros.runtime.diagnostics import CONTROLLER, PLANT, SENSOR, SIGNAL, status_name
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+#: The record that keeps each role's statuses.
+STATUS_RECORDS = {PLANT: 'diagnostics', SENSOR: 'sensor', CONTROLLER: 'controller',
+                  SIGNAL: 'signal'}
+
+
+class Monitor(Node):
+    """
+    The recorder: subscribes to the loop's topics and keeps every sample.
+
+    Each record is ``(arrival [s], value)``; the plant's state records are
+    ``(stamp [s], value of the controlled output, arrival [s])``; the status
+    records (``diagnostics`` for the plant, ``sensor``, ``controller``,
+    ``signal``) are ``(arrival [s], level, message, {key: value})``.  Times
+    are seconds since ``origin`` (system clock, ns).
+    """
+
+    def __init__(self, scenario, context, origin):
+        super().__init__('loop_monitor', namespace=scenario.namespace, context=context)
+        self.origin = origin
+        self.scenario = scenario
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+        self.records = {'setpoint': [], 'measurement': [], 'command': [], 'output': [],
+                        'disturbance': [], 'state': []}
+        self.records.update({key: [] for key in STATUS_RECORDS.values()})
+        topics = {'setpoint': 'setpoint', 'measurement': 'measurement', 'command': 'command',
+                  'output': scenario.controlled_output}
+        if scenario.disturbance_input:
+            topics['disturbance'] = scenario.disturbance_input
+        for key, topic in topics.items():
+            self.create_subscription(
+                Float64, topic, lambda msg, info, key=key: self._on_value(key, msg, info), qos)
+        self.create_subscription(JointState, 'state', self._on_state, qos)
+        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, qos)
+        self._statuses = {status_name(scenario.fqn(n.name), n.role): STATUS_RECORDS[n.role]
+                          for n in scenario.nodes()}
+        self._state_index = None
+
+    def _arrival(self, info):
+        """Return a message's reception time [s since origin]."""
+        stamp = info.get('received_timestamp') if isinstance(info, dict) else None
+        if not stamp:
+            stamp = time.time_ns()
+        return (stamp - self.origin) * 1e-9
+
+    def now(self):
+        """Return the current time [s since origin]."""
+        return (time.time_ns() - self.origin) * 1e-9
+
+    def _on_value(self, key, msg, info):
+        """Keep one Float64 sample."""
+        self.records[key].append((self._arrival(info), float(msg.data)))
+
+    def _on_state(self, msg, info):
+        """Keep the controlled output from the plant's stamped state."""
+        if self._state_index is None:
+            names = list(msg.name)
+            if self.scenario.controlled_output not in names:
+                self._state_index = -1
+            else:
+                self._state_index = names.index(self.scenario.controlled_output)
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        value = (float(msg.position[self._state_index]) if self._state_index >= 0
+                 else math.nan)
+        self.records['state'].append(((stamp - self.origin) * 1e-9, value, self._arrival(info)))
+
+    def _on_diagnostics(self, msg, info):
+        """Keep the statuses of the scenario's nodes."""
+        for status in msg.status:
+            key = self._statuses.get(status.name)
+            if key is None:
+                continue
+            level = status.level[0] if isinstance(status.level, bytes) else int(status.level)
+            values = {kv.key: kv.value for kv in status.values}
+            self.records[key].append((self._arrival(info), level, status.message, values))
+
+    def has(self, kind, topic, node_name):
+        """Return whether the graph shows ``node_name`` of the scenario on ``topic``."""
+        full = topic if topic.startswith('/') else f'{self.scenario.namespace}/{topic}'
+        infos = (self.get_publishers_info_by_topic(full) if kind == 'pub'
+                 else self.get_subscriptions_info_by_topic(full))
+        return any(i.node_name == node_name and i.node_namespace == self.scenario.namespace
+                   for i in infos)
+
+
+def lacking(monitor, scenario, launch):
+    """Return what a just-started node still lacks ('' when it is connected)."""
+    rec = monitor.records
+    output = scenario.controlled_output
+    checks = {
+        PLANT: [('pub', 'state'), ('pub', output), ('sub', 'command')]
+        + ([('sub', scenario.disturbance_input)] if scenario.disturbance_input else []),
+        SENSOR: [('sub', output), ('pub', 'measurement')],
+        CONTROLLER: [('sub', 'measurement'), ('pub', 'command')],
+        SIGNAL: [('pub', scenario.disturbance_input)],
+    }[launch.role]
+    for kind, topic in checks:
+        if not monitor.has(kind, topic, launch.name):
+            return f"its {'publisher' if kind == 'pub' else 'subscription'} on '{topic}'"
+    first = {PLANT: ['state'], SENSOR: ['measurement'],
+             CONTROLLER: ['command', 'setpoint'], SIGNAL: ['disturbance']}[launch.role]
+    for key in first:
+        if not rec[key]:
+            return f"its first '{key}' message"
+    return ''
+
+
+class MonitorThread:
+    """
+    A :class:`Monitor` in its own rclpy context, spun on a daemon thread.
+
+    Parameters
+    ----------
+    scenario : dynsim_ros.loop.scenario.Scenario
+        What to record.
+    origin : int
+        System-clock time [ns] that the records' times count from.
+
+    """
+
+    def __init__(self, scenario, origin):
+        self.context = Context()
+        rclpy.init(args=[], context=self.context)
+        self.monitor = Monitor(scenario, self.context, origin)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.monitor)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        """Spin the monitor until shutdown."""
+        try:
+            self.executor.spin()
+        except (ExternalShutdownException, KeyboardInterrupt):
+            pass
+
+    def shutdown(self):
+        """Stop spinning, destroy the monitor and shut its context down."""
+        try:
+            self.executor.shutdown(timeout_sec=2.0)
+        finally:
+            self.monitor.destroy_node()
+            rclpy.try_shutdown(context=self.context)
+            self.thread.join(timeout=2.0)

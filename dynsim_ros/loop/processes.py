@@ -1,0 +1,106 @@
+"""The node executables of a scenario as child processes: command lines, start, stop."""
+
+import os
+import pathlib
+import signal
+import subprocess
+
+#: Longest wait for a node to exit after SIGINT [s].
+STOP_TIMEOUT = 10.0
+
+
+class OnlineError(RuntimeError):
+    """The online run could not be done (a node failed, no step); the message says why."""
+
+
+def executable(name):
+    """
+    Return the path of an installed console script of the package.
+
+    Raises
+    ------
+    OnlineError
+        When the package or the script is not installed.
+
+    """
+    try:
+        from ament_index_python.packages import get_package_prefix
+        prefix = get_package_prefix('dynsim_ros')
+    except (ImportError, LookupError, ValueError) as err:
+        raise OnlineError(f'dynsim_ros is not installed in the ament index ({err}); build it '
+                          'with scripts/setup.sh and source scripts/env.sh') from None
+    path = pathlib.Path(prefix) / 'lib' / 'dynsim_ros' / name
+    if not path.exists():
+        raise OnlineError(f'{path} is missing: rebuild with scripts/setup.sh')
+    return str(path)
+
+
+def command_line(scenario, launch):
+    """Return the argv that starts one node of the scenario."""
+    argv = [executable(launch.executable), '--ros-args', '-r', f'__ns:={scenario.namespace}']
+    for path in scenario.files:
+        argv += ['--params-file', str(path)]
+    for source, target in launch.remaps:
+        argv += ['-r', f'{source}:={target}']
+    return argv
+
+
+class NodeProcess:
+    """
+    One node executable run as a child process, its output in a log file.
+
+    Parameters
+    ----------
+    launch : dynsim_ros.loop.scenario.NodeLaunch
+        What to start.
+    argv : list of str
+        Its command line.
+    logdir : pathlib.Path
+        Where its log (stdout and stderr) goes.
+
+    """
+
+    def __init__(self, launch, argv, logdir):
+        self.launch = launch
+        self.argv = argv
+        self.log_path = pathlib.Path(logdir) / f'{launch.name}.log'
+        env = dict(os.environ, PYTHONUNBUFFERED='1')
+        with open(self.log_path, 'wb') as log:
+            self.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log,
+                                         stderr=subprocess.STDOUT, env=env)
+        self.exit_code = None
+
+    @property
+    def name(self):
+        """Return the node name."""
+        return self.launch.name
+
+    def exited(self):
+        """Return the exit status if the process has ended, else None."""
+        return self.proc.poll()
+
+    def error_line(self):
+        """Return the most telling line of the node's output (an ``error:`` line if any)."""
+        try:
+            lines = [ln.strip() for ln in self.log_path.read_text(errors='replace').splitlines()
+                     if ln.strip()]
+        except OSError:
+            return '(no output)'
+        for line in reversed(lines):
+            if 'error' in line.lower():
+                return line
+        return lines[-1] if lines else '(no output)'
+
+    def stop(self, timeout=STOP_TIMEOUT):
+        """Send SIGINT, wait for the exit and return the status (None when killed)."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+                self.exit_code = None
+                return None
+        self.exit_code = self.proc.returncode
+        return self.exit_code
