@@ -1,45 +1,12 @@
 """
 A closed-loop scenario: which nodes run, how they are wired, what is judged.
 
-A scenario is one ROS 2 parameters file, ``config/scenario_<name>.yaml``,
-installed to ``share/dynsim_ros/config``.  It has one block per node keyed
-by the node's fully qualified name in the scenario's namespace
-(``/<name>/<node>``; rcl and :mod:`dynsim_ros.settings.paramfile` both accept it, and
-so is ``/**/<node>`` in a user's extra file) and a block ``dynsim_loop``
-that no node has, with the runner's own settings:
-
-``plant``
-    The plant model; its node is the executable ``<plant>_plant`` with the
-    node name ``<plant>``.
-``command_input``
-    The plant input the controller drives; remapped onto ``command``.
-``controlled_output``
-    The plant state or output that the sensor measures (its ``input`` is
-    remapped onto it) and that the metrics judge.
-``disturbance_input``
-    Optional: a plant input driven by the ``signal`` node (remapped from
-    ``signal``); the scenario is then a disturbance-rejection test.
-``duration``
-    Seconds recorded and judged after the step.
-``settling_threshold``
-    Half-width of the settling band, a fraction of the step (0.02).
-``spec.*``
-    The requirements (see :data:`SPEC_KEYS`).
-``description``
-    One line for the report.
-
-The step is read from the profiles, so it is written once: a setpoint
-scenario's controller has ``setpoint_profile: step:V0,V1,T`` and a
-disturbance scenario's signal node ``profile: step:V0,V1,T`` (its
-controller's setpoint is constant).
-
-Extra parameters files (``loop --params-file``) are applied after the
-scenario's own, as ``--params-file`` options are by rcl.  Within one file a
-``/**`` key applies first, then other wildcard keys, then the exact name.
-A block keyed by a bare node name applies, for rcl, to a node in the root
-namespace only; the plant node applies one keyed by its own name as well,
-below everything rcl set (so ``--params-file config/tank_lab.yaml`` works),
-and a bare key of another node of the scenario is refused with a message.
+:func:`load_scenario` reads ``config/scenario_<name>.yaml`` (one ROS 2
+parameters file: a block per node keyed ``/<name>/<node>`` and the
+runner's ``dynsim_loop`` block) plus extra parameters files, checks every
+key and the wiring, and returns a :class:`Scenario`: the nodes to start,
+their namespace and remaps, the step and the requirements.  File format
+and rules: ``doc/loop.md``.
 """
 
 from dataclasses import dataclass, field

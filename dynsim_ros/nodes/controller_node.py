@@ -1,31 +1,10 @@
 """
 The ``controller`` node: a discrete controller between a measurement and a command.
 
-Subscribes ``measurement`` and ``setpoint`` and publishes ``command`` (all
-``std_msgs/msg/Float64``, relative names, so they can be remapped) once per
-``sample_time`` from a timer on the node's clock (it follows
-``use_sim_time``).  The controller (``type`` = ``pid``, ``lead_lag`` or
-``transfer_function``) is the ROS-free :mod:`dynsim_ros.control` object; its
-parameters are node parameters, and a change at run time retunes it (a PID
-bumplessly).
-
-Behaviour at every sample:
-
-* the setpoint is the last ``setpoint`` message (``initial_setpoint`` until
-  one arrives) or, when ``setpoint_profile`` is set, the profile's value at
-  the time since the node started; the node then publishes that setpoint on
-  ``setpoint`` (so a recorder sees it) and ignores incoming setpoints;
-* before the first measurement the node publishes ``failsafe_command`` and
-  does not run the controller (a recorder gets a complete command series);
-* when the last measurement is older than ``measurement_timeout`` (0 =
-  never stale) the controller is paused and the node publishes the last
-  command (``stale_action`` = ``hold``) or ``failsafe_command``
-  (``failsafe``); when measurements return the controller resumes from its
-  paused state;
-* otherwise the controller runs once on the latest measurement.
-
-NaN and infinite samples are ignored, counted and warned about (throttled).
-``/diagnostics`` gets a status about once a second (steady clock).
+Runs a :mod:`dynsim_ros.control` controller once per ``sample_time`` on the
+latest ``measurement`` and the setpoint (topic or profile), publishes
+``command``, holds or goes to failsafe when the measurement is stale, and
+reports on ``/diagnostics``.  User manual: ``doc/controller.md``.
 """
 
 from dynsim_ros.control import controller_class, CONTROLLER_TYPES

@@ -1,38 +1,9 @@
 """
 The ``sensor`` node: a :class:`dynsim_ros.sensors.SensorModel` on topics.
 
-Topics (relative names, so a namespace or a remap places them):
-
-- subscribes ``input`` (``std_msgs/msg/Float64``), the true value; remap it
-  onto a plant output, e.g. ``input:=level``;
-- publishes ``measurement`` (``std_msgs/msg/Float64``) once per
-  ``sample_time``, from a timer on the node clock (so it follows
-  ``use_sim_time``), made from the latest input received;
-- publishes ``/diagnostics`` (``diagnostic_msgs/msg/DiagnosticArray``) about
-  once a second of wall time: measured publish rate, age of the last input,
-  samples taken, measurements published, dropped (dropout) and rejected
-  (non-finite) counts, and a stale flag.
-
-Behaviour:
-
-- Before the first input arrives the node publishes nothing and the
-  sensor's sample count does not advance: the sensor's first sample (where
-  its lag starts in steady state) is the first timer tick after the first
-  input.  While the delay line fills, and for a dropped sample, nothing is
-  published either.
-- A NaN or infinite input is ignored (the previous input stays in force),
-  counted and warned about at most every 5 s.
-- The parameters are the sensor model's (see
-  :mod:`dynsim_ros.sensors.sensor_model`) plus ``stale_timeout``.
-  ``sample_time``, ``seed`` and ``delay`` are read-only; a valid run-time
-  change of any other parameter takes effect at the next sample, and an
-  invalid one is refused with a reason while the old value stays.
-- The input is stale when no input arrived within ``stale_timeout`` of node
-  clock time (0, the default, means three sample times) or none arrived
-  yet; the diagnostic status is then WARN.
-
-A bad parameter at start is one ``error:`` line and exit status 2; Ctrl-C
-or SIGTERM end the node with status 0.
+Samples the latest ``input`` once per ``sample_time`` and publishes the
+model's ``measurement``; reports rate, input age and counts on
+``/diagnostics``.  User manual: ``doc/sensor.md``.
 """
 
 from dynsim_ros.nodes.common import (

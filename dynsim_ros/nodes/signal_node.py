@@ -1,13 +1,9 @@
 """
 The ``signal`` node: a scalar signal of time on a topic, e.g. a disturbance step.
 
-Publishes one ``std_msgs/msg/Float64`` on ``signal`` (remap it, e.g.
-``signal:=disturbance``) every ``sample_time``, from a timer on the node's
-clock (it follows ``use_sim_time``).  The value is ``profile`` (a
-:class:`dynsim_ros.numerics.signals.Signal` SPEC) at the time since the node started;
-with simulated time and no ``/clock`` received yet, that start is simulated
-time 0, so the profile's times are simulated times.  ``profile`` may change
-at run time; the time base stays the node's start.
+Publishes ``profile`` (a :class:`dynsim_ros.numerics.signals.Signal` SPEC) at
+the time since the node started on ``signal`` every ``sample_time``, and a
+status on ``/diagnostics``.  User manual: ``doc/signal.md``.
 """
 
 from dynsim_ros.nodes.common import ParameterBinding, refuse_unknown_overrides, run_node
