@@ -11,7 +11,8 @@ one, in that order).  Without ``--offline`` each scenario runs in real time:
 its plant, sensor and controller (and signal) nodes are started as
 processes in the namespace ``/<scenario>`` and recorded over their topics
 (:mod:`dynsim_ros.loop.online`).  With ``--offline`` the same loop runs
-without ROS, as fast as it can (:mod:`dynsim_ros.loop.offline`).
+without ROS, as fast as it can (:mod:`dynsim_ros.loop.offline`).  Manual:
+``doc/loop.md``.
 
 ``--duration`` sets the seconds judged after the step; ``--params-file``
 (repeatable) adds ROS 2 parameters files applied after the scenario's own,
