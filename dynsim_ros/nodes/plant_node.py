@@ -1,11 +1,12 @@
 """
 The plant node: one model stepped in real time on the node's clock.
 
-:class:`PlantNode` declares the model's and its own parameters, builds a
-:class:`dynsim_ros.numerics.simulation.Simulation`, runs the frames that a
+:class:`PlantNode` declares its parameters from
+:mod:`dynsim_ros.settings.plant`, builds its simulation with
+:func:`dynsim_ros.settings.plant_setup.setup_plant`, runs the frames that a
 :class:`dynsim_ros.runtime.scheduling.FrameScheduler` makes due on each timer
 tick, and publishes states, outputs, a ``JointState`` and its status;
-``main_<plant>`` are the console scripts.  User manual (topics, services,
+``main_<plant>`` (one per registered plant) are the console scripts.  User manual (topics, services,
 parameters, timing, diagnostics keys): ``doc/plant.md``.
 """
 
