@@ -6,8 +6,9 @@ The plant node: one model stepped in real time on the node's clock.
 :func:`dynsim_ros.settings.plant_setup.setup_plant`, runs the frames that a
 :class:`dynsim_ros.runtime.scheduling.FrameScheduler` makes due on each timer
 tick, and publishes states, outputs, a ``JointState`` and its status;
-``main_<plant>`` (one per registered plant) are the console scripts.  User manual (topics, services,
-parameters, timing, diagnostics keys): ``doc/plant.md``.
+``main_<plant>`` (one per registered plant) are the console scripts.
+User manual (topics, services, parameters, timing, diagnostics keys):
+``doc/plant.md``.
 """
 
 import sys
