@@ -38,6 +38,8 @@ class Integrator:
     stage_times = (0.0,)
     #: Whether the method keeps past derivatives between frames.
     multistep = False
+    #: Derivative evaluations per frame in steady state (a multistep method's starter aside).
+    evaluations = 1
 
     def __init__(self):
         self.reset()

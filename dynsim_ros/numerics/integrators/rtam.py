@@ -41,6 +41,7 @@ class RTAM2(Integrator):
     order = 2
     stage_times = (0.0, 0.5)
     multistep = True
+    evaluations = 2
     #: Half-frame predictor weights of ``f(n)`` and ``f(n-1)``.
     PREDICTOR = (5 / 4, -1 / 4)
     #: The same for the first frame, which has no ``f(n-1)`` (midpoint method).

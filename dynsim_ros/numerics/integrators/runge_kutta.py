@@ -31,6 +31,11 @@ class RungeKutta(Integrator):
             k[i] = model.f(t + c * h, xi, u_at(c))
         return x + h * (self.B @ k)
 
+    @property
+    def evaluations(self):
+        """Return the number of stages: one derivative evaluation each."""
+        return len(self.B)
+
     @classmethod
     def stability_coefficients(cls):
         """

@@ -113,17 +113,27 @@ def format_steps(step_size, max_step):
     return texts
 
 
-def spectral_radius(integrator, z):
-    """Return the largest ``|zeta|`` of ``integrator`` for each ``z = lambda h``."""
+def roots(integrator, z):
+    """
+    Return the roots ``zeta`` of ``integrator``'s characteristic polynomial.
+
+    Shape ``(len(z), k)`` for ``k`` roots per ``z = lambda h``, in no
+    particular order (the eigenvalues of the companion matrix).
+    """
     poly = integrator.characteristic_polynomial(z)
     poly = poly[:, 1:] / poly[:, :1]
     if poly.shape[1] == 1:
-        return np.abs(poly[:, 0])
+        return -poly
     k = poly.shape[1]
     companion = np.zeros((len(poly), k, k), dtype=complex)
     companion[:, 0, :] = -poly
     companion[:, np.arange(1, k), np.arange(k - 1)] = 1.0
-    return np.abs(np.linalg.eigvals(companion)).max(axis=-1)
+    return np.linalg.eigvals(companion)
+
+
+def spectral_radius(integrator, z):
+    """Return the largest ``|zeta|`` of ``integrator`` for each ``z = lambda h``."""
+    return np.abs(roots(integrator, z)).max(axis=-1)
 
 
 def ray_limit(integrator, direction):

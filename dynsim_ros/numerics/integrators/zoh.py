@@ -29,6 +29,8 @@ class ZeroOrderHold(Integrator):
     #: Exact for held inputs at any step size.
     order = math.inf
     stage_times = (0.0,)
+    #: The update ``Phi x + Gamma u`` evaluates no derivative.
+    evaluations = 0
 
     def reset(self):
         """Drop the cached ``Phi`` and ``Gamma``."""
