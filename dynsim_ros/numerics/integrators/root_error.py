@@ -44,8 +44,11 @@ Z_ERROR_MAX = 100.0
 #: Frames run before the input error is measured (AB-4's starter and the
 #: quadratic extrapolation's history are over by then).
 INPUT_SETTLE_FRAMES = 5
-#: Grid of ``theta`` (radians per frame) scanned for the input-limited step.
-THETA_GRID = np.geomspace(1e-6, math.pi, 240)
+#: Scan of ``theta`` (radians per frame) for the input-limited step: a
+#: logarithmic grid from ``THETA_MIN`` to pi, then evenly refined about the crossing.
+THETA_MIN = 1e-6
+THETA_POINTS = 64
+THETA_PASSES = 5
 
 
 def split_zero(eigenvalues):
@@ -173,13 +176,18 @@ def mode_errors(integrator, eigenvalues, step_size):
     """
     Return a :class:`ModeError` for each nonzero eigenvalue (one per pair) at ``step_size``.
 
-    Eigenvalues at zero (see :func:`split_zero`) are left out.
+    Eigenvalues at zero (see :func:`split_zero`) are left out.  A method of
+    infinite order (``zoh``: ``zeta = exp(z)``) has no error: ``lambda* =
+    lambda`` exactly, not within rounding.
     """
     modes = _one_of_each_pair(split_zero(eigenvalues)[0])
     if not modes:
         return []
     lam = np.array(modes, dtype=complex)
-    simulated = principal_root(integrator, lam * step_size)[1] / step_size
+    if math.isinf(integrator.order):
+        simulated = lam
+    else:
+        simulated = principal_root(integrator, lam * step_size)[1] / step_size
     result = []
     for e, s in zip(modes, simulated):
         s = complex(s)
@@ -242,6 +250,8 @@ def target_step(integrator, eigenvalues, target):
     zero; a plant with no nonzero eigenvalue).
     """
     best = max_stable_step(integrator, eigenvalues)
+    if math.isinf(integrator.order):
+        return best
     for e in _one_of_each_pair(split_zero(eigenvalues)[0]):
         r_end = min(Z_ERROR_MAX, best * abs(e) * (1.0 + 1e-9))
         best = min(best, _ray_error_limit(integrator, e / abs(e), target, r_end) / abs(e))
@@ -249,13 +259,19 @@ def target_step(integrator, eigenvalues, target):
 
 
 class PureIntegrator(Model):
-    """``x' = u`` with two states: the real and imaginary parts of a complex input's integral."""
+    """
+    ``x' = u``: for each of ``n`` frequencies the real and imaginary part of an integral.
+
+    States and inputs are ``re0, im0, re1, im1, ...``.
+    """
 
     name = 'pure_integrator'
     linear = True
-    state_names = ('re', 'im')
-    input_names = ('re', 'im')
-    output_names = ('re', 'im')
+
+    def __init__(self, n=1):
+        super().__init__()
+        self.state_names = tuple(f'{part}{k}' for k in range(n) for part in ('re', 'im'))
+        self.input_names = self.output_names = self.state_names
 
     def f(self, t, x, u):
         """Return ``u``."""
@@ -267,11 +283,12 @@ class PureIntegrator(Model):
 
     def initial_state(self):
         """Return zeros."""
-        return np.zeros(2)
+        return np.zeros(len(self.state_names))
 
     def matrices(self):
         """Return ``A = 0, B = I, C = I, D = 0``."""
-        return np.zeros((2, 2)), np.eye(2), np.eye(2), np.zeros((2, 2))
+        n = len(self.state_names)
+        return np.zeros((n, n)), np.eye(n), np.eye(n), np.zeros((n, n))
 
 
 def input_error(integrator, policy, theta):
@@ -284,32 +301,35 @@ def input_error(integrator, policy, theta):
         The method (it is reset and used).
     policy : str
         Input policy name.
-    theta : float
+    theta : float or array_like
         ``omega h``: the input's angular frequency times the step.
 
     Returns
     -------
-    complex or None
-        A steady-state frame's increment of ``x' = u`` for ``u = exp(j theta
-        t / h)``, divided by the exact one; 1 is no error.  None when the
-        policy cannot serve the method.
+    complex, numpy.ndarray or None
+        For each ``theta``, a steady-state frame's increment of ``x' = u`` for
+        ``u = exp(j theta t / h)`` divided by the exact one; 1 is no error.
+        None when the policy cannot serve the method.
 
     """
+    thetas = np.atleast_1d(np.asarray(theta, dtype=float))
+
     def u(t):
-        return np.array([math.cos(theta * t), math.sin(theta * t)])
+        return np.column_stack([np.cos(thetas * t), np.sin(thetas * t)]).reshape(-1)
 
     try:
-        sim = Simulation(PureIntegrator(), integrator, make_policy(policy, u), 1.0)
+        sim = Simulation(PureIntegrator(len(thetas)), integrator, make_policy(policy, u), 1.0)
     except PolicyError:
         return None
     for _ in range(INPUT_SETTLE_FRAMES):
         sim.advance(lambda c: u(sim.t + c))
-    before = complex(*sim.x)
+    before = sim.x[0::2] + 1j * sim.x[1::2]
     n = sim.n
     sim.advance(lambda c: u(sim.t + c))
-    increment = complex(*sim.x) - before
-    exact = np.exp(1j * theta * n) * (np.expm1(1j * theta) / (1j * theta))
-    return complex(increment / exact)
+    increment = sim.x[0::2] + 1j * sim.x[1::2] - before
+    exact = np.exp(1j * thetas * n) * (np.expm1(1j * thetas) / (1j * thetas))
+    gain = increment / exact
+    return complex(gain[0]) if np.ndim(theta) == 0 else gain
 
 
 def input_limited_step(integrator, policy, bandwidth, target):
@@ -317,32 +337,23 @@ def input_limited_step(integrator, policy, bandwidth, target):
     Return the largest step [s] with ``|G - 1| <= target`` for the input at ``bandwidth`` [Hz].
 
     ``G`` is :func:`input_error`; the scan goes up to half a turn per frame
-    (the Nyquist frequency).  Returns None when the policy cannot serve the
-    method, ``math.inf`` when the error stays within the target up to there.
+    (the Nyquist frequency), on a grid refined ``THETA_PASSES`` times about
+    the first crossing.  Returns None when the policy cannot serve the
+    method, the Nyquist step when the error stays within the target up to there.
     """
     omega = 2.0 * math.pi * bandwidth
-
-    def bad(theta):
-        return abs(input_error(integrator, policy, theta) - 1.0) > target
-
-    if input_error(integrator, policy, THETA_GRID[0]) is None:
-        return None
-    previous = 0.0
-    for theta in THETA_GRID:
-        if bad(theta):
-            low, high = previous, theta
-            break
-        previous = theta
-    else:
-        return math.pi / omega
-    for _ in range(60):
-        middle = 0.5 * (low + high)
-        if high - low <= 1e-10 * high:
-            break
-        if bad(middle):
-            high = middle
-        else:
-            low = middle
+    grid = np.geomspace(THETA_MIN, math.pi, THETA_POINTS)
+    low = 0.0
+    for _ in range(THETA_PASSES):
+        gain = input_error(integrator, policy, grid)
+        if gain is None:
+            return None
+        above = ~(np.abs(gain - 1.0) <= target)
+        if not above.any():
+            return grid[-1] / omega
+        i = int(np.argmax(above))
+        low = grid[i - 1] if i else low
+        grid = np.linspace(low, grid[i], THETA_POINTS + 1)[1:]
     return low / omega
 
 
