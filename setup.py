@@ -20,6 +20,7 @@ console_scripts = [
     'controller = dynsim_ros.nodes.controller_node:main',
     'loop = dynsim_ros.cli.loop:main',
     'signal = dynsim_ros.nodes.signal_node:main',
+    'advise = dynsim_ros.cli.advise:main',
 ] + [
     f'{executable(plant)} = dynsim_ros.nodes.plant_node:main_{plant}' for plant in MODELS
 ]

@@ -102,7 +102,8 @@ def test_principal_root_matches_a_run(name, lam):
 
 
 @pytest.mark.parametrize('name', sorted(LEADING))
-@pytest.mark.parametrize('z', [-0.01, 0.01j, 0.01 * cmath.exp(2.3j), 0.01])
+@pytest.mark.parametrize('z', [-0.01, 0.01j, 0.01 * cmath.exp(2.3j), 0.01, -1e-5,
+                               1e-5 * cmath.exp(1.9j)])
 def test_leading_order_forms(name, z):
     e = root_error(make_integrator(name), [z])[0]
     assert abs(e / LEADING[name](z) - 1.0) < 3 * abs(z)

@@ -20,15 +20,20 @@ from dataclasses import dataclass
 import math
 import time
 
-from dynsim_ros.numerics.integrators import INTEGRATORS, IntegratorError
+from dynsim_ros.numerics.integrators import IntegratorError, INTEGRATORS
 from dynsim_ros.numerics.integrators.root_error import (
-    input_error, input_limited_step, mode_errors, split_zero, target_step)
+    input_error, input_limited_step, mode_errors, split_zero, target_step, worst_error)
 from dynsim_ros.numerics.integrators.stability import max_stable_step
 from dynsim_ros.numerics.policies import make_policy, PolicyError, STREAM_POLICIES
+from dynsim_ros.settings.params import Param
 import numpy as np
 
-#: Default target of ``|e|`` (0.1 %).
-TARGET_ERROR = 1e-3
+#: The target of ``|e|`` (and of the input error ``|G - 1|``); default 0.1 %.
+TARGET_ERROR = Param('target_error', 1e-3, 'largest characteristic-root error allowed',
+                     minimum=0.0, min_exclusive=True, maximum=1.0)
+#: The input bandwidth; 0 means no input error is judged.
+INPUT_BANDWIDTH = Param('input_bandwidth', 0.0, 'highest frequency of the inputs '
+                        '(0 = do not judge the input error)', unit='Hz', minimum=0.0)
 #: Wall-clock time spent measuring the model's derivative [s].
 TIMING_BUDGET = 0.02
 
@@ -112,6 +117,8 @@ class Advice:
         One per integrator, in registry order.
     best : MethodAdvice or None
         The recommendation; None when no method qualifies.
+    best_mode : ModeError or None
+        The recommendation's worst mode at the step it runs at.
     derivative_time : float
         Measured time of one derivative evaluation here [s].
     update_time : float or None
@@ -127,6 +134,7 @@ class Advice:
     zero: tuple
     methods: tuple
     best: object
+    best_mode: object
     derivative_time: float
     update_time: float
 
@@ -199,14 +207,15 @@ def _judge(integrator, model, eigenvalues, step_size, target, policy, bandwidth)
     if compatible:
         recommended = nice_step(min(limit, math.inf if step is None else step))
     return MethodAdvice(
-        integrator.name, integrator.evaluations, '', compatible, max_stable_step(integrator, eigenvalues),
+        integrator.name, integrator.evaluations, '', compatible,
+        max_stable_step(integrator, eigenvalues),
         None if worst is None else worst.magnitude,
         None if worst is None else worst.eigenvalue, modes, limit if modes else None,
         evaluations, gain, step, recommended)
 
 
-def advise(model, eigenvalues, step_size, target=TARGET_ERROR, policy='hold', bandwidth=None,
-           x=None, u=None):
+def advise(model, eigenvalues, step_size, target=TARGET_ERROR.default, policy='hold',
+           bandwidth=None, x=None, u=None):
     """
     Judge every integrator on ``model`` and recommend one.
 
@@ -223,7 +232,7 @@ def advise(model, eigenvalues, step_size, target=TARGET_ERROR, policy='hold', ba
     policy : str
         Input policy name.
     bandwidth : float, optional
-        Input bandwidth [Hz] for the input error.
+        Input bandwidth [Hz] for the input error (None or 0: not judged).
     x, u : array_like, optional
         Operating point at which the derivative is timed (default: the
         initial state and zero inputs).
@@ -234,12 +243,15 @@ def advise(model, eigenvalues, step_size, target=TARGET_ERROR, policy='hold', ba
         Every method's numbers and the recommendation.
 
     """
+    bandwidth = bandwidth or None
     nonzero, zero = split_zero(eigenvalues)
     methods = tuple(_judge(cls(), model, nonzero, step_size, target, policy, bandwidth)
                     for cls in INTEGRATORS.values())
     candidates = [m for m in methods
                   if not m.applicable and m.realtime_compatible and m.recommended_step]
     best = min(candidates, key=lambda m: m.cost(step_size), default=None)
+    best_mode = None if best is None else worst_error(
+        INTEGRATORS[best.integrator](), nonzero, best.run_step(step_size))
     x = np.asarray(model.initial_state() if x is None else x, dtype=float)
     u = np.zeros(len(model.input_names)) if u is None else np.asarray(u, dtype=float)
     derivative_time = time_call(lambda: model.f(0.0, x, u))
@@ -249,4 +261,4 @@ def advise(model, eigenvalues, step_size, target=TARGET_ERROR, policy='hold', ba
         zoh.matrices(model, step_size)
         update_time = time_call(lambda: zoh.step(model, 0.0, x, step_size, lambda c: u))
     return Advice(float(step_size), float(target), bandwidth, policy, nonzero, zero, methods,
-                  best, derivative_time, update_time)
+                  best, best_mode, derivative_time, update_time)

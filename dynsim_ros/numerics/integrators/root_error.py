@@ -25,6 +25,7 @@ about ``theta / 2``, ``delay`` by a further ``theta``).
 """
 
 from dataclasses import dataclass
+import functools
 import math
 
 from dynsim_ros.models.base import Model
@@ -39,6 +40,11 @@ import numpy as np
 PATH_START_POINTS = 24
 PATH_POINTS_PER_UNIT = 400
 PATH_MAX_POINTS = 40000
+#: Below this ``|z|`` the root error is summed from its Taylor series, whose
+#: ``SERIES_TERMS`` coefficients come from the principal root on ``|z| = SERIES_RADIUS``.
+SERIES_LIMIT = 0.05
+SERIES_RADIUS = 0.1
+SERIES_TERMS = 64
 #: A ray of ``z`` whose error stays within the target up to this ``|z|`` is unlimited.
 Z_ERROR_MAX = 100.0
 #: Frames run before the input error is measured (AB-4's starter and the
@@ -131,14 +137,45 @@ def principal_root(integrator, z):
     return zeta[:, -1], log[:, -1]
 
 
+@functools.lru_cache(maxsize=None)
+def _series(cls):
+    """
+    Return the Taylor coefficients of ``e(z)`` of the method ``cls``, lowest power first.
+
+    They are the discrete Fourier transform of ``e`` on the circle ``|z| =
+    SERIES_RADIUS``; those below the method's order are zero by definition
+    of the order (``zeta = exp(z) + O(z^(p+1))``) and are set so.
+    """
+    integrator = cls()
+    circle = SERIES_RADIUS * np.exp(2j * math.pi * np.arange(SERIES_TERMS) / SERIES_TERMS)
+    values = principal_root(integrator, circle)[1] / circle - 1.0
+    coefficients = np.fft.fft(values) / SERIES_TERMS / SERIES_RADIUS ** np.arange(SERIES_TERMS)
+    coefficients[:min(int(integrator.order), SERIES_TERMS)] = 0.0
+    return coefficients[:SERIES_TERMS // 2]
+
+
+def _errors(integrator, z, log):
+    """Return ``e = log / z - 1``, summed from its series where ``|z| <= SERIES_LIMIT``."""
+    with np.errstate(invalid='ignore', divide='ignore'):
+        e = log / z - 1.0
+    small = np.abs(z) <= SERIES_LIMIT
+    if small.any():
+        e = np.where(small, np.polyval(_series(type(integrator))[::-1], z), e)
+    return e
+
+
 def root_error(integrator, z):
     """
     Return ``e = (lambda* - lambda) / lambda`` for each ``z = lambda h`` (complex).
 
-    ``z`` must be nonzero.
+    ``z`` must be nonzero.  Where ``|z| <= SERIES_LIMIT`` ``e`` is summed
+    from its Taylor series: ``ln(zeta) / z - 1`` would lose the digits of an
+    error far below the rounding of ``zeta`` (``1e-16 / |z|``).
     """
     z = np.atleast_1d(np.asarray(z, dtype=complex))
-    return principal_root(integrator, z)[1] / z - 1.0
+    if math.isinf(integrator.order):
+        return np.zeros(len(z), dtype=complex)
+    return _errors(integrator, z, principal_root(integrator, z)[1])
 
 
 @dataclass(frozen=True)
@@ -184,18 +221,18 @@ def mode_errors(integrator, eigenvalues, step_size):
     if not modes:
         return []
     lam = np.array(modes, dtype=complex)
-    if math.isinf(integrator.order):
-        simulated = lam
-    else:
-        simulated = principal_root(integrator, lam * step_size)[1] / step_size
+    errors = root_error(integrator, lam * step_size)
     result = []
-    for e, s in zip(modes, simulated):
-        s = complex(s)
+    for lam, error in zip(modes, errors):
+        error = complex(error)
         frequency = damping = None
-        if e.imag != 0.0:
-            frequency = abs(s) / abs(e) - 1.0
-            damping = -s.real / abs(s) + e.real / abs(e)
-        result.append(ModeError(e, s, s / e - 1.0, frequency, damping))
+        if lam.imag != 0.0:
+            # |1 + e| - 1 and zeta_d* - zeta_d, written without the cancellation
+            # of subtracting nearly equal numbers (e may be far below 1e-16).
+            scale = abs(1.0 + error)
+            frequency = (2.0 * error.real + abs(error) ** 2) / (scale + 1.0)
+            damping = (lam.real * frequency - (lam * error).real) / (abs(lam) * scale)
+        result.append(ModeError(lam, lam * (1.0 + error), error, frequency, damping))
     return result
 
 
@@ -220,7 +257,7 @@ def _ray_error_limit(integrator, direction, target, r_end):
     ones = np.ones(1, dtype=complex)
     zeta, log = _follow(integrator, path, ones, np.zeros_like(ones))
     with np.errstate(invalid='ignore'):
-        above = ~(np.abs(log[0] / path[0] - 1.0) <= target)  # a root at 0 counts as above
+        above = ~(np.abs(_errors(integrator, path[0], log[0])) <= target)  # NaN: above
     if not above.any():
         return math.inf
     i = int(np.argmax(above))
@@ -232,7 +269,7 @@ def _ray_error_limit(integrator, direction, target, r_end):
         middle = 0.5 * (low + high)
         z = middle * direction
         m_log = _follow(integrator, np.array([[z]]), *start)[1][0, 0]
-        if not abs(m_log / z - 1.0) <= target:
+        if not abs(_errors(integrator, np.array([z]), np.array([m_log]))[0]) <= target:
             high = middle
         else:
             low = middle

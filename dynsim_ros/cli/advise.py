@@ -1,0 +1,273 @@
+"""
+``advise``: which integrator and step give a stated accuracy on a plant, and at what cost.
+
+    advise PLANT [--params-file FILE] [--set NAME=VALUE]... [--step-size H]
+           [--target-error E] [--input-policy POLICY] [--input-bandwidth HZ] [--csv FILE]
+
+The plant and its settings are read as ``simulate`` reads them; the report
+(stdout) judges every integrator with
+:func:`dynsim_ros.numerics.advice.advise`, and ``--csv`` writes one row per
+integrator.  A bad argument exits with status 2 and one ``advise: error:`` line.
+"""
+
+import argparse
+import dataclasses
+import math
+import sys
+
+from dynsim_ros.cli.simulate import _settings, PLANTS
+from dynsim_ros.numerics.advice import advise, INPUT_BANDWIDTH, TARGET_ERROR
+from dynsim_ros.numerics.integrators.stability import plant_eigenvalues
+from dynsim_ros.numerics.policies import STREAM_POLICIES
+from dynsim_ros.settings.paramfile import load_parameters, parse_set
+
+PROG = 'advise'
+#: The CSV's columns, in order.
+CSV_COLUMNS = ('integrator', 'realtime_compatible', 'max_stable_step', 'error_at_step',
+               'target_step', 'evaluations_per_second')
+#: Default input policy: the plant node's.
+DEFAULT_POLICY = 'hold'
+
+
+class _Parser(argparse.ArgumentParser):
+    """Argument parser whose usage errors are one ``advise: error:`` line."""
+
+    def error(self, message):
+        """Print one error line (pointing at ``--help``) and exit with status 2."""
+        self.exit(2, f'{self.prog}: error: {_one_line(message)} (see {self.prog} --help)\n')
+
+
+def _one_line(text):
+    """Return ``text`` on one line."""
+    return ' '.join(str(text).split())
+
+
+def build_parser():
+    """Return the argument parser of ``advise``."""
+    parser = _Parser(
+        prog=PROG, description='Advise an integrator and step size for a dynsim_ros plant '
+        'from the characteristic-root error of each method.',
+        epilog='Exit status: 0 on success, 2 for a bad argument (one error line).')
+    parser.add_argument('plant', metavar='PLANT', choices=PLANTS,
+                        help='one of ' + ', '.join(PLANTS))
+    parser.add_argument('--params-file', metavar='FILE',
+                        help='ROS 2 parameters YAML, read as simulate and the plant node '
+                             'read it (step_size and input_policy in it are defaults)')
+    parser.add_argument('--set', metavar='NAME=VALUE', action='append', default=[],
+                        help='override one parameter, VALUE in YAML; repeatable')
+    parser.add_argument('--step-size', metavar='H', type=float,
+                        help="step to judge [s] (default: the plant node's step_size)")
+    parser.add_argument('--target-error', metavar='E', type=float,
+                        help=f'largest |e_lambda| allowed (default {TARGET_ERROR.default:g})')
+    parser.add_argument('--input-policy', metavar='POLICY',
+                        help='input policy of the real-time run: ' + ', '.join(STREAM_POLICIES)
+                             + f' (default {DEFAULT_POLICY})')
+    parser.add_argument('--input-bandwidth', metavar='HZ', type=float,
+                        help='highest input frequency [Hz]: judge the input error there '
+                             'and size the step for it too')
+    parser.add_argument('--csv', metavar='FILE', help='write one CSV row per integrator here')
+    return parser
+
+
+def resolve(args):
+    """
+    Return ``(model, settings)`` from parsed arguments.
+
+    Raises
+    ------
+    ValueError
+        For a malformed ``--set``, a bad params file, a bad setting or parameter.
+
+    """
+    from dynsim_ros.models import make_model
+    values = {}
+    if args.params_file is not None:
+        values.update(load_parameters(args.params_file, (f'{args.plant}_plant', args.plant)))
+    for text in args.set:
+        name, value = parse_set(text)
+        values[name] = value
+    specs = _settings()
+    specs['input_policy'] = dataclasses.replace(
+        specs['input_policy'], default=DEFAULT_POLICY, choices=tuple(STREAM_POLICIES))
+    flags = {'step_size': args.step_size, 'input_policy': args.input_policy}
+    settings = {}
+    for name, spec in specs.items():
+        value = values.pop(name, spec.default)
+        if flags.get(name) is not None:
+            value = flags[name]
+        settings[name] = spec.validate(value)
+    for name in ('publish_every', 'input_timeout', 'failsafe_inputs', 'max_catch_up_frames',
+                 'diagnostics_period', 'use_sim_time'):
+        values.pop(name, None)
+    settings['target_error'] = TARGET_ERROR.validate(
+        TARGET_ERROR.default if args.target_error is None else args.target_error)
+    settings['input_bandwidth'] = INPUT_BANDWIDTH.validate(
+        INPUT_BANDWIDTH.default if args.input_bandwidth is None else args.input_bandwidth)
+    return make_model(args.plant, values), settings
+
+
+def number(value, digits=4):
+    """Return a number as text: ``-`` for None, ``inf``, else ``digits`` significant digits."""
+    if value is None:
+        return '-'
+    if math.isinf(value):
+        return 'inf'
+    return f'{value:.{digits}g}'
+
+
+def eigenvalue_text(e):
+    """Return an eigenvalue as text: ``-2.5`` or ``-1.61 +/- 5.8j``."""
+    e = complex(e)
+    if e.imag == 0.0:
+        return f'{e.real:.4g}'
+    return f'{e.real:.4g} +/- {abs(e.imag):.4g}j'
+
+
+def _table(header, rows):
+    """Return lines of a left-aligned text table."""
+    widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
+    return ['  '.join(str(c).ljust(w) for c, w in zip(row, widths)).rstrip()
+            for row in [header, *rows]]
+
+
+def _vector(names, values):
+    """Return ``name=value`` pairs of a vector."""
+    return ', '.join(f'{n}={v:.6g}' for n, v in zip(names, values)) or 'none'
+
+
+def report_lines(model, advice, x, u):
+    """Return the text report of ``advice`` on ``model`` about the operating point ``(x, u)``."""
+    lines = []
+    if model.linear:
+        lines.append(f"plant '{model.name}' (linear): eigenvalues of A [1/s]")
+    else:
+        lines.append(f"plant '{model.name}' (nonlinear): eigenvalues [1/s] of its "
+                     f'linearisation about the initial state ({_vector(model.state_names, x)}) '
+                     f'and the inputs at start ({_vector(model.input_names, u)})')
+    shown = [e for e in advice.eigenvalues if not (e.imag < 0 and e.conjugate()
+                                                   in advice.eigenvalues)]
+    lines.append('  ' + (', '.join(eigenvalue_text(e) for e in shown) or 'none nonzero'))
+    if advice.zero:
+        lines.append(f'  at zero (pure integrators, no root error; skipped): {len(advice.zero)}')
+    bandwidth = advice.bandwidth
+    lines.append(f'step {advice.step_size:g} s, target |e_lambda| <= {advice.target:g}, input '
+                 f"policy '{advice.policy}'"
+                 + (f', input bandwidth {bandwidth:g} Hz' if bandwidth else ''))
+    if bandwidth and 2.0 * bandwidth * advice.step_size > 1.0:
+        lines.append(f'warning: the input bandwidth {bandwidth:g} Hz is above half the frame '
+                     f'rate ({0.5 / advice.step_size:g} Hz): the step cannot carry the input')
+    lines.append('')
+    header = ['integrator', 'real time', 'max stable step [s]', '|e| at step',
+              'target step [s]', 'evaluations/s', 'recommended step [s]']
+    if bandwidth:
+        header += ['input gain', 'input phase [rad]']
+    rows, notes = [], []
+    for m in advice.methods:
+        if m.applicable:
+            rows.append([m.integrator, 'yes' if m.realtime_compatible else 'no'])
+            notes.append(f'{m.integrator}: not applicable: {m.applicable}')
+            continue
+        row = [m.integrator, 'yes' if m.realtime_compatible else 'no',
+               number(m.max_stable_step), number(m.error_at_step, 3),
+               number(m.target_step), number(m.evaluations_per_second),
+               number(m.recommended_step)]
+        if bandwidth:
+            g = m.input_error
+            row += ['-', '-'] if g is None else [f'{abs(g):.6f}',
+                                                 f'{math.atan2(g.imag, g.real):.3g}']
+        rows.append(row)
+    lines += _table(header, [r + ['-'] * (len(header) - len(r)) for r in rows]) + notes
+    oscillatory = [e for e in shown if e.imag != 0.0]
+    for e in oscillatory:
+        wn = abs(e)
+        lines += ['', f'oscillatory mode {eigenvalue_text(e)} 1/s (natural frequency '
+                  f'{wn:.4g} rad/s, damping ratio {-e.real / wn:.4g}), errors at step '
+                  f'{advice.step_size:g} s:']
+        mode_rows = []
+        for m in advice.methods:
+            mode = next((d for d in m.modes if d.eigenvalue == e), None)
+            if mode is not None:
+                mode_rows.append([m.integrator, f'{mode.frequency_error:.3g}',
+                                  f'{mode.damping_error:.3g}'])
+        lines += _table(['integrator', 'natural frequency error (fraction)',
+                         'damping ratio error'], mode_rows)
+    lines += ['', recommendation(advice)]
+    return lines
+
+
+def recommendation(advice):
+    """Return the recommendation line."""
+    best = advice.best
+    if best is None:
+        return (f'recommendation: none: no integrator meets |e_lambda| <= {advice.target:g} in '
+                f"real time with input policy '{advice.policy}'")
+    step = best.run_step(advice.step_size)
+    text = f'recommendation: {best.integrator} at step_size {step:g} s'
+    if not math.isfinite(best.recommended_step):
+        text += (" (any step meets the target for the plant's dynamics; sized at the step "
+                 'judged: give --input-bandwidth to size it for the inputs)')
+    mode = advice.best_mode
+    if mode is not None:
+        text += (f': |e_lambda| {mode.magnitude:.3g} <= {advice.target:g} (worst mode '
+                 f'{eigenvalue_text(mode.eigenvalue)} 1/s)')
+    per_second = max(best.evaluations, 1) / step
+    what = 'updates' if best.evaluations == 0 else 'derivative evaluations'
+    text += f', {per_second:.4g} {what} per simulated second'
+    share = advice.budget_share(best)
+    timed = advice.update_time if best.evaluations == 0 else advice.derivative_time
+    text += (f'; on this machine they take {100.0 * share:.3g} % of each {step:g} s frame '
+             f'({timed * 1e6:.3g} us each)')
+    return text
+
+
+def csv_text(advice):
+    """Return the CSV: the header, then one row per integrator (empty where not applicable)."""
+    def cell(value):
+        if value is None:
+            return ''
+        if isinstance(value, bool):
+            return 'true' if value else 'false'
+        if isinstance(value, str):
+            return value
+        return repr(float(value))
+
+    lines = [','.join(CSV_COLUMNS)]
+    for m in advice.methods:
+        lines.append(','.join(cell(v) for v in (
+            m.integrator, m.realtime_compatible, m.max_stable_step, m.error_at_step,
+            m.target_step, m.evaluations_per_second)))
+    return '\n'.join(lines) + '\n'
+
+
+def main(argv=None):
+    """Run ``advise``; return the exit status (0, or 2 for a bad argument)."""
+    import numpy as np
+    args = build_parser().parse_args(argv)
+    try:
+        model, settings = resolve(args)
+        x = np.asarray(model.initial_state(), dtype=float)
+        u = np.zeros(len(model.input_names))
+        with np.errstate(all='ignore'):
+            eigenvalues = plant_eigenvalues(model, x, u)
+        result = advise(model, eigenvalues, settings['step_size'], settings['target_error'],
+                        settings['input_policy'], settings['input_bandwidth'], x, u)
+        text = '\n'.join(report_lines(model, result, x, u)) + '\n'
+        if args.csv is not None:
+            try:
+                with open(args.csv, 'w', encoding='utf-8') as stream:
+                    stream.write(csv_text(result))
+            except OSError as err:
+                raise ValueError(f"cannot write --csv '{args.csv}': "
+                                 f'{err.strerror or err}') from None
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    except ValueError as err:
+        print(f'{PROG}: error: {_one_line(err)}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

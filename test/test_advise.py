@@ -1,0 +1,127 @@
+"""The ``advise`` command, run as installed: its CSV, its recommendation and its errors."""
+
+from concurrent.futures import ThreadPoolExecutor
+import csv
+import io
+import math
+import subprocess
+
+from conftest import installed
+import pytest
+from scipy.optimize import brentq
+
+COLUMNS = ['integrator', 'realtime_compatible', 'max_stable_step', 'error_at_step',
+           'target_step', 'evaluations_per_second']
+INTEGRATORS = ['euler', 'rk2_midpoint', 'rk2_heun', 'rk3_rt', 'rk3', 'rk4', 'ab2', 'ab3',
+               'ab4', 'rtam2', 'zoh']
+#: The tank's default time constant A R [s] (models/tank.py defaults).
+TAU = 0.9290304 * 1291.669
+
+
+def advise(*args, check=True):
+    """Run the installed ``advise`` and return the completed process."""
+    proc = subprocess.run([installed('advise'), *args], capture_output=True, text=True,
+                          timeout=120)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+        assert 'Traceback' not in proc.stderr
+    return proc
+
+
+def rows(path):
+    """Return ``(header, {integrator: row dict})`` of a CSV file."""
+    with open(path, encoding='utf-8') as stream:
+        text = stream.read()
+    reader = csv.DictReader(io.StringIO(text))
+    return reader.fieldnames, {row['integrator']: row for row in reader}
+
+
+def test_csv_of_the_tank(tmp_path):
+    path = tmp_path / 'tank.csv'
+    proc = advise('tank', '--step-size', '10', '--target-error', '1e-4', '--csv', str(path))
+    header, table = rows(path)
+    assert header == COLUMNS
+    assert list(table) == INTEGRATORS
+    # Euler on x' = -x/tau: zeta = 1 - h/tau, e = ln(1 - h/tau) / (-h/tau) - 1 (exact).
+    z = -10.0 / TAU
+    assert float(table['euler']['error_at_step']) == pytest.approx(
+        math.log1p(z) / z - 1.0, rel=1e-9)
+    h = brentq(lambda h: math.log1p(-h / TAU) / (-h / TAU) - 1.0 - 1e-4, 1e-6, TAU / 2)
+    assert float(table['euler']['target_step']) == pytest.approx(h, rel=1e-6)
+    assert float(table['euler']['evaluations_per_second']) == pytest.approx(1.0 / h, rel=1e-6)
+    assert float(table['euler']['max_stable_step']) == pytest.approx(2 * TAU, rel=1e-6)
+    assert float(table['rk4']['evaluations_per_second']) == pytest.approx(
+        4.0 / float(table['rk4']['target_step']), rel=1e-12)
+    # zoh: exact for held inputs, stable at any step; no step is implied.
+    assert table['zoh']['error_at_step'] == '0.0'
+    assert table['zoh']['max_stable_step'] == 'inf'
+    assert table['zoh']['target_step'] == 'inf'
+    assert table['zoh']['evaluations_per_second'] == ''
+    assert all(row['realtime_compatible'] == 'true' for row in table.values())
+    assert 'recommendation: ' in proc.stdout
+
+
+def test_nonlinear_plant_zero_eigenvalue_and_zoh(tmp_path):
+    path = tmp_path / 'pitch.csv'
+    proc = advise('aircraft_pitch', '--csv', str(path))
+    _, table = rows(path)
+    assert [table['zoh'][c] for c in COLUMNS[2:]] == ['', '', '', '']
+    assert 'linearisation about the initial state' in proc.stdout
+    assert 'at zero (pure integrators' in proc.stdout
+    assert 'oscillatory mode' in proc.stdout and 'damping ratio error' in proc.stdout
+
+
+def test_subframe_policy_and_the_recommendation(tmp_path):
+    path = tmp_path / 'table.csv'
+    proc = advise('table', '--input-policy', 'subframe', '--target-error', '1e-3',
+                  '--input-bandwidth', '0.5', '--csv', str(path))
+    _, table = rows(path)
+    for name in INTEGRATORS:
+        expected = 'false' if name in ('rk2_heun', 'rk3', 'rk4') else 'true'
+        assert table[name]['realtime_compatible'] == expected
+    line = proc.stdout.strip().splitlines()[-1]
+    assert line.startswith('recommendation: ')
+    name = line.split()[1]
+    step = float(line.split('step_size ')[1].split()[0])
+    assert table[name]['realtime_compatible'] == 'true'
+    assert step <= float(table[name]['target_step'])
+    assert 'input gain' in proc.stdout and '% of each' in proc.stdout
+
+
+BAD = [
+    (['nosuch'], 'invalid choice'),
+    (['tank', '--step-size', '0'], 'step_size'),
+    (['tank', '--step-size', 'nan'], 'step_size'),
+    (['tank', '--step-size', 'abc'], 'invalid float'),
+    (['tank', '--target-error', '0'], 'target_error'),
+    (['tank', '--target-error', '2'], 'target_error'),
+    (['tank', '--input-policy', 'exact'], 'extrapolate_linear'),
+    (['tank', '--input-bandwidth', '-1'], 'input_bandwidth'),
+    (['tank', '--input-bandwidth', 'inf'], 'input_bandwidth'),
+    (['tank', '--set', 'area'], 'NAME=VALUE'),
+    (['tank', '--set', 'area=-1.0'], "'area'"),
+    (['tank', '--set', 'foo=1'], "'foo'"),
+    (['tank', '--params-file', '/nonexistent/params.yaml'], 'cannot be read'),
+    (['tank', '--csv', '/nonexistent/dir/out.csv'], 'cannot write'),
+]
+
+
+@pytest.fixture(scope='module')
+def bad_runs():
+    """Run every BAD case, a few at a time."""
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        return list(pool.map(lambda case: advise(*case[0], check=False), BAD))
+
+
+@pytest.mark.parametrize('case', range(len(BAD)), ids=[' '.join(a) for a, _ in BAD])
+def test_bad_argument(bad_runs, case):
+    """Exit status 2, no traceback, nothing on stdout, one error line naming the problem."""
+    proc = bad_runs[case]
+    assert proc.returncode == 2, proc.stderr
+    assert 'Traceback' not in proc.stderr
+    assert proc.stdout == ''
+    lines = proc.stderr.strip().splitlines()
+    assert lines[-1].startswith('advise: error: ')
+    assert BAD[case][1] in lines[-1]
+    if not lines[0].startswith('usage:'):
+        assert len(lines) == 1, proc.stderr
