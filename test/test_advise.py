@@ -88,6 +88,26 @@ def test_subframe_policy_and_the_recommendation(tmp_path):
     assert 'input gain' in proc.stdout and '% of each' in proc.stdout
 
 
+def test_params_file_and_set_are_read_as_by_simulate(tmp_path):
+    params = tmp_path / 'tank.yaml'
+    params.write_text('tank_plant:\n  ros__parameters:\n    step_size: 20.0\n'
+                      '    input_policy: delay\n    area: 2.0\n    publish_every: 3\n')
+    path = tmp_path / 'tank.csv'
+    proc = advise('tank', '--params-file', str(params), '--set', 'resistance=1000.0',
+                  '--csv', str(path))
+    assert "step 20 s, target |e_lambda| <= 0.001, input policy 'delay'" in proc.stdout
+    _, table = rows(path)
+    # tau = A R = 2000 s now: Euler's limit is 2 tau.
+    assert float(table['euler']['max_stable_step']) == pytest.approx(4000.0, rel=1e-6)
+    z = -20.0 / 2000.0
+    assert float(table['euler']['error_at_step']) == pytest.approx(
+        math.log1p(z) / z - 1.0, rel=1e-9)
+    # The flags win over the file.
+    proc = advise('tank', '--params-file', str(params), '--step-size', '1',
+                  '--input-policy', 'hold')
+    assert "step 1 s, target |e_lambda| <= 0.001, input policy 'hold'" in proc.stdout
+
+
 BAD = [
     (['nosuch'], 'invalid choice'),
     (['tank', '--step-size', '0'], 'step_size'),

@@ -181,7 +181,7 @@ def report_lines(model, advice, x, u):
     for e in oscillatory:
         wn = abs(e)
         lines += ['', f'oscillatory mode {eigenvalue_text(e)} 1/s (natural frequency '
-                  f'{wn:.4g} rad/s, damping ratio {-e.real / wn:.4g}), errors at step '
+                  f'{wn:.4g} rad/s, damping ratio {-e.real / wn + 0.0:.4g}), errors at step '
                   f'{advice.step_size:g} s:']
         mode_rows = []
         for m in advice.methods:
