@@ -69,6 +69,9 @@ def test_nonlinear_plant_zero_eigenvalue_and_zoh(tmp_path):
     assert 'linearisation about the initial state' in proc.stdout
     assert 'at zero (pure integrators' in proc.stdout
     assert 'oscillatory mode' in proc.stdout and 'damping ratio error' in proc.stdout
+    # The operating point is the stability check's: initial state, failsafe inputs.
+    proc = advise('aircraft_pitch', '--set', 'failsafe_inputs=[0.1]')
+    assert 'the inputs at start (elevator_cmd=0.1)' in proc.stdout
 
 
 def test_subframe_policy_and_the_recommendation(tmp_path):
@@ -111,6 +114,9 @@ def test_params_file_and_set_are_read_as_by_simulate(tmp_path):
 BAD = [
     (['nosuch'], 'invalid choice'),
     (['tank', '--step-size', '0'], 'step_size'),
+    (['tank', '--step-size', '1e-5'], '>= 0.0001'),
+    (['tank', '--set', 'integrator=foo'], 'integrator'),
+    (['tank', '--set', 'failsafe_inputs=[1.0, 2.0]'], 'failsafe_inputs'),
     (['tank', '--step-size', 'nan'], 'step_size'),
     (['tank', '--step-size', 'abc'], 'invalid float'),
     (['tank', '--target-error', '0'], 'target_error'),

@@ -10,58 +10,49 @@ The plant and its settings are read as ``simulate`` reads them; the report
 integrator.  A bad argument exits with status 2 and one ``advise: error:`` line.
 """
 
-import argparse
-import dataclasses
 import math
 import sys
 
-from dynsim_ros.cli.simulate import _settings, PLANTS
+from dynsim_ros.cli.simulate import one_line, OneLineParser, resolve_values
+from dynsim_ros.models import MODELS
 from dynsim_ros.numerics.advice import advise, INPUT_BANDWIDTH, TARGET_ERROR
 from dynsim_ros.numerics.integrators.stability import plant_eigenvalues
 from dynsim_ros.numerics.policies import STREAM_POLICIES
-from dynsim_ros.settings.paramfile import load_parameters, parse_set
+from dynsim_ros.settings import plant as plant_settings
+from dynsim_ros.settings.plant_setup import setup_plant
 
 PROG = 'advise'
 #: The CSV's columns, in order.
 CSV_COLUMNS = ('integrator', 'realtime_compatible', 'max_stable_step', 'error_at_step',
                'target_step', 'evaluations_per_second')
-#: Default input policy: the plant node's.
-DEFAULT_POLICY = 'hold'
-
-
-class _Parser(argparse.ArgumentParser):
-    """Argument parser whose usage errors are one ``advise: error:`` line."""
-
-    def error(self, message):
-        """Print one error line (pointing at ``--help``) and exit with status 2."""
-        self.exit(2, f'{self.prog}: error: {_one_line(message)} (see {self.prog} --help)\n')
-
-
-def _one_line(text):
-    """Return ``text`` on one line."""
-    return ' '.join(str(text).split())
+#: The plant node settings ``advise`` judges with (their specs, defaults and bounds).
+RUN_SETTINGS = ('step_size', 'input_policy')
 
 
 def build_parser():
     """Return the argument parser of ``advise``."""
-    parser = _Parser(
+    step = plant_settings.SPECS['step_size']
+    policy = plant_settings.SPECS['input_policy']
+    parser = OneLineParser(
         prog=PROG, description='Advise an integrator and step size for a dynsim_ros plant '
         'from the characteristic-root error of each method.',
         epilog='Exit status: 0 on success, 2 for a bad argument (one error line).')
-    parser.add_argument('plant', metavar='PLANT', choices=PLANTS,
-                        help='one of ' + ', '.join(PLANTS))
+    parser.add_argument('plant', metavar='PLANT', choices=tuple(MODELS),
+                        help='one of ' + ', '.join(MODELS))
     parser.add_argument('--params-file', metavar='FILE',
-                        help='ROS 2 parameters YAML, read as simulate and the plant node '
-                             'read it (step_size and input_policy in it are defaults)')
+                        help='ROS 2 parameters YAML, read as simulate reads it (the block '
+                             'of node PLANT_plant or PLANT); step_size and input_policy in '
+                             'it are defaults, failsafe_inputs sets the operating point')
     parser.add_argument('--set', metavar='NAME=VALUE', action='append', default=[],
                         help='override one parameter, VALUE in YAML; repeatable')
     parser.add_argument('--step-size', metavar='H', type=float,
-                        help="step to judge [s] (default: the plant node's step_size)")
+                        help=f'step to judge [s] (default {step.default:g}, the plant '
+                             "node's)")
     parser.add_argument('--target-error', metavar='E', type=float,
                         help=f'largest |e_lambda| allowed (default {TARGET_ERROR.default:g})')
     parser.add_argument('--input-policy', metavar='POLICY',
                         help='input policy of the real-time run: ' + ', '.join(STREAM_POLICIES)
-                             + f' (default {DEFAULT_POLICY})')
+                             + f' (default {policy.default})')
     parser.add_argument('--input-bandwidth', metavar='HZ', type=float,
                         help='highest input frequency [Hz]: judge the input error there '
                              'and size the step for it too')
@@ -69,9 +60,13 @@ def build_parser():
     return parser
 
 
-def resolve(args):
+def prepare(args):
     """
-    Return ``(model, settings)`` from parsed arguments.
+    Return ``(setup, settings)``: the plant set up as the node sets it up, and the settings.
+
+    The plant goes through :func:`dynsim_ros.settings.plant_setup.setup_plant`;
+    its own integrator does not matter here (every method is judged), so it
+    is ``euler``, which every policy serves, and an unstable step is allowed.
 
     Raises
     ------
@@ -79,31 +74,17 @@ def resolve(args):
         For a malformed ``--set``, a bad params file, a bad setting or parameter.
 
     """
-    from dynsim_ros.models import make_model
-    values = {}
-    if args.params_file is not None:
-        values.update(load_parameters(args.params_file, (f'{args.plant}_plant', args.plant)))
-    for text in args.set:
-        name, value = parse_set(text)
-        values[name] = value
-    specs = _settings()
-    specs['input_policy'] = dataclasses.replace(
-        specs['input_policy'], default=DEFAULT_POLICY, choices=tuple(STREAM_POLICIES))
+    specs = {name: plant_settings.SPECS[name] for name in RUN_SETTINGS}
     flags = {'step_size': args.step_size, 'input_policy': args.input_policy}
-    settings = {}
-    for name, spec in specs.items():
-        value = values.pop(name, spec.default)
-        if flags.get(name) is not None:
-            value = flags[name]
-        settings[name] = spec.validate(value)
-    for name in ('publish_every', 'input_timeout', 'failsafe_inputs', 'max_catch_up_frames',
-                 'diagnostics_period', 'use_sim_time'):
-        values.pop(name, None)
+    values, settings = resolve_values(args.plant, args.params_file, args.set, specs, flags)
     settings['target_error'] = TARGET_ERROR.validate(
         TARGET_ERROR.default if args.target_error is None else args.target_error)
     settings['input_bandwidth'] = INPUT_BANDWIDTH.validate(
         INPUT_BANDWIDTH.default if args.input_bandwidth is None else args.input_bandwidth)
-    return make_model(args.plant, values), settings
+    node = {name: settings[name] for name in plant_settings.SPECS if name in settings}
+    setup = setup_plant(args.plant, {**values, **node, 'integrator': 'euler',
+                                     'allow_unstable': True})
+    return setup, settings
 
 
 def number(value, digits=4):
@@ -244,13 +225,15 @@ def main(argv=None):
     import numpy as np
     args = build_parser().parse_args(argv)
     try:
-        model, settings = resolve(args)
+        setup, settings = prepare(args)
+        model, u = setup.model, setup.operating_input
         x = np.asarray(model.initial_state(), dtype=float)
-        u = np.zeros(len(model.input_names))
         with np.errstate(all='ignore'):
             eigenvalues = plant_eigenvalues(model, x, u)
+        step = plant_settings.SPECS['step_size']
         result = advise(model, eigenvalues, settings['step_size'], settings['target_error'],
-                        settings['input_policy'], settings['input_bandwidth'], x, u)
+                        settings['input_policy'], settings['input_bandwidth'], x, u,
+                        step_range=(step.minimum, step.maximum))
         text = '\n'.join(report_lines(model, result, x, u)) + '\n'
         if args.csv is not None:
             try:
@@ -262,7 +245,7 @@ def main(argv=None):
         sys.stdout.write(text)
         sys.stdout.flush()
     except ValueError as err:
-        print(f'{PROG}: error: {_one_line(err)}', file=sys.stderr)
+        print(f'{PROG}: error: {one_line(err)}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130

@@ -63,17 +63,17 @@ def _settings():
     return specs
 
 
-class _Parser(argparse.ArgumentParser):
-    """Argument parser whose usage errors are one ``simulate: error:`` line, like the rest."""
+class OneLineParser(argparse.ArgumentParser):
+    """Argument parser whose usage errors are one ``PROG: error:`` line, like the rest."""
 
     def error(self, message):
         """Print one error line (pointing at ``--help``) and exit with status 2."""
-        self.exit(2, f'{self.prog}: error: {_one_line(message)} (see {self.prog} --help)\n')
+        self.exit(2, f'{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n')
 
 
 def build_parser():
     """Return the argument parser of ``simulate``."""
-    parser = _Parser(
+    parser = OneLineParser(
         prog=PROG, description='Simulate a dynsim_ros plant offline and write CSV.',
         epilog='Exit status: 0 on success, 2 for a bad argument (one error line).')
     parser.add_argument('plant', metavar='PLANT', choices=tuple(MODELS),
@@ -103,9 +103,47 @@ def build_parser():
     return parser
 
 
-def _one_line(text):
+def one_line(text):
     """Return ``text`` on one line."""
     return ' '.join(str(text).split())
+
+
+def resolve_values(plant, params_file, sets, specs, flags):
+    """
+    Return ``(model_values, settings)`` from a params file, ``--set`` texts and flags.
+
+    Precedence, lowest first: the specs' defaults, the params file (the
+    block of node ``PLANT_plant`` or ``PLANT``), ``--set``, then the flags.
+    ``specs`` are the settings the command runs with, by name, and ``flags``
+    their flag values (None: not given); every other plant node setting given
+    is checked as the node checks it and returned in ``settings`` too;
+    ``use_sim_time`` and ``qos_overrides.*`` are dropped.  The rest are the
+    model's parameters, for the model to judge.
+
+    Raises
+    ------
+    ValueError
+        For a malformed ``--set``, a bad params file or a bad setting.
+
+    """
+    values = {}
+    if params_file is not None:
+        values.update(load_parameters(params_file, (plant_settings.executable(plant), plant)))
+    for text in sets:
+        name, value = parse_set(text)
+        values[name] = value
+    settings = {}
+    for name, spec in specs.items():
+        value = values.pop(name, spec.default)
+        if flags.get(name) is not None:
+            value = flags[name]
+        settings[name] = spec.validate(value)
+    for name in list(values):
+        if name in plant_settings.SPECS:
+            settings[name] = plant_settings.SPECS[name].validate(values.pop(name))
+        elif name in IGNORED or name.startswith('qos_overrides.'):
+            del values[name]
+    return values, settings
 
 
 def resolve(args):
@@ -121,29 +159,12 @@ def resolve(args):
         For a malformed ``--set``, a bad params file or a bad setting.
 
     """
-    values = {}
-    if args.params_file is not None:
-        values.update(load_parameters(
-            args.params_file, (plant_settings.executable(args.plant), args.plant)))
-    for text in args.set:
-        name, value = parse_set(text)
-        values[name] = value
-    specs = _settings()
     flags = {'integrator': args.integrator, 'step_size': args.step_size,
              'input_policy': args.input_policy, 'allow_unstable': args.allow_unstable}
-    settings = {}
-    for name, spec in specs.items():
-        value = values.pop(name, spec.default)
-        if flags[name] is not None:
-            value = flags[name]
-        settings[name] = spec.validate(value)
+    values, settings = resolve_values(args.plant, args.params_file, args.set, _settings(),
+                                      flags)
     settings['duration'] = DURATION.validate(
         DURATION.default if args.duration is None else args.duration)
-    for name in list(values):
-        if name in plant_settings.SPECS:
-            settings[name] = plant_settings.SPECS[name].validate(values.pop(name))
-        elif name in IGNORED or name.startswith('qos_overrides.'):
-            del values[name]
     return args.plant, values, settings
 
 
@@ -253,7 +274,7 @@ def main(argv=None):
     try:
         job = prepare(args)
         for warning in job['warnings']:
-            print(f'{PROG}: warning: {_one_line(warning)}', file=sys.stderr)
+            print(f'{PROG}: warning: {one_line(warning)}', file=sys.stderr)
         times, states, outputs = run(job['model'], job['integrator'], job['policy'],
                                      job['step_size'], job['duration'], job['inputs'])
         stop = _first_nonfinite(times, states)
@@ -262,10 +283,10 @@ def main(argv=None):
                   '(an unstable plant, or a step beyond the stability limit)', file=sys.stderr)
         _write(csv_lines(job['model'], times, states, outputs), args.csv)
     except ValueError as err:
-        print(f'{PROG}: error: {_one_line(err)}', file=sys.stderr)
+        print(f'{PROG}: error: {one_line(err)}', file=sys.stderr)
         return 2
     except ArithmeticError as err:
-        print(f'{PROG}: error: the simulation failed: {_one_line(err)}', file=sys.stderr)
+        print(f'{PROG}: error: the simulation failed: {one_line(err)}', file=sys.stderr)
         return 1
     except BrokenPipeError:
         # The reader went away (e.g. ``| head``): stop quietly, and keep the

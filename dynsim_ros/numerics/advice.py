@@ -185,7 +185,7 @@ def time_call(function, budget=TIMING_BUDGET):
             return float(np.median(samples))
 
 
-def _judge(integrator, model, eigenvalues, step_size, target, policy, bandwidth):
+def _judge(integrator, model, eigenvalues, step_size, target, policy, bandwidth, step_range):
     """Return the :class:`MethodAdvice` of one integrator."""
     try:
         integrator.check(model)
@@ -206,6 +206,10 @@ def _judge(integrator, model, eigenvalues, step_size, target, policy, bandwidth)
     recommended = None
     if compatible:
         recommended = nice_step(min(limit, math.inf if step is None else step))
+        if math.isfinite(recommended):  # unlimited: run_step gives the step judged
+            recommended = min(recommended, nice_step(step_range[1]))
+            if recommended < step_range[0]:
+                recommended = None
     return MethodAdvice(
         integrator.name, integrator.evaluations, '', compatible,
         max_stable_step(integrator, eigenvalues),
@@ -215,7 +219,7 @@ def _judge(integrator, model, eigenvalues, step_size, target, policy, bandwidth)
 
 
 def advise(model, eigenvalues, step_size, target=TARGET_ERROR.default, policy='hold',
-           bandwidth=None, x=None, u=None):
+           bandwidth=None, x=None, u=None, step_range=(0.0, math.inf)):
     """
     Judge every integrator on ``model`` and recommend one.
 
@@ -236,6 +240,10 @@ def advise(model, eigenvalues, step_size, target=TARGET_ERROR.default, policy='h
     x, u : array_like, optional
         Operating point at which the derivative is timed (default: the
         initial state and zero inputs).
+    step_range : tuple of float
+        The steps a plant node can run ``(low, high)`` [s]: a recommended
+        step is at most ``high``; a method whose step would be below ``low``
+        is not recommended.
 
     Returns
     -------
@@ -245,8 +253,8 @@ def advise(model, eigenvalues, step_size, target=TARGET_ERROR.default, policy='h
     """
     bandwidth = bandwidth or None
     nonzero, zero = split_zero(eigenvalues)
-    methods = tuple(_judge(cls(), model, nonzero, step_size, target, policy, bandwidth)
-                    for cls in INTEGRATORS.values())
+    methods = tuple(_judge(cls(), model, nonzero, step_size, target, policy, bandwidth,
+                           step_range) for cls in INTEGRATORS.values())
     candidates = [m for m in methods
                   if not m.applicable and m.realtime_compatible and m.recommended_step]
     best = min(candidates, key=lambda m: m.cost(step_size), default=None)
