@@ -228,6 +228,8 @@ def test_cli_offline_all_scenarios():
     assert 'FAIL' not in res.stdout
     assert res.stdout.count('PASS') >= 7
     assert 'summary' in res.stdout
+    # Each scenario reports its plant's characteristic-root error at the step.
+    assert res.stdout.count(': root error |e_lambda| ') == len(SCENARIO_NAMES)
 
 
 def test_cli_failed_requirement_is_visible_and_strict_sets_status_1(tmp_path):

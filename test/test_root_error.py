@@ -12,6 +12,7 @@ from dynsim_ros.numerics.integrators.root_error import (
 from dynsim_ros.numerics.integrators.stability import max_stable_step
 from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.simulation import Simulation
+from dynsim_ros.settings.plant_setup import setup_plant
 import numpy as np
 import pytest
 
@@ -162,6 +163,16 @@ def test_plant_root_error_skips_the_pitch_integrator():
     assert len(report.zero) == 1 and abs(report.zero[0]) < 1e-9
     assert report.root_error == max(m.magnitude for m in report.modes)
     assert report.root_error > 0.0
+
+
+@pytest.mark.parametrize('plant,integrator,step', [
+    ('table', 'rk4', 0.01), ('aircraft_pitch', 'rk3_rt', 0.02), ('two_tank', 'ab3', 20.0)])
+def test_plant_setup_reports_the_measured_root_error(plant, integrator, step):
+    setup = setup_plant(plant, {'integrator': integrator, 'step_size': step})
+    eigenvalues = np.linalg.eigvals(np.asarray(setup.model.linearize()[0], dtype=float))
+    modes = [e for e in eigenvalues if abs(e) > 1e-9 * np.max(np.abs(eigenvalues))]
+    measured = max(abs(measured_error(integrator, e, step)) for e in modes)
+    assert setup.root_error == pytest.approx(measured, rel=1e-6)
 
 
 def test_hold_input_error_of_zoh_is_a_half_frame_lag():

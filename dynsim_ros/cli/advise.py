@@ -16,7 +16,7 @@ import sys
 from dynsim_ros.cli.simulate import one_line, OneLineParser, resolve_values
 from dynsim_ros.models import MODELS
 from dynsim_ros.numerics.advice import advise, INPUT_BANDWIDTH, TARGET_ERROR
-from dynsim_ros.numerics.integrators.stability import plant_eigenvalues
+from dynsim_ros.numerics.integrators.stability import format_eigenvalue, plant_eigenvalues
 from dynsim_ros.numerics.policies import STREAM_POLICIES
 from dynsim_ros.settings import plant as plant_settings
 from dynsim_ros.settings.plant_setup import setup_plant
@@ -96,14 +96,6 @@ def number(value, digits=4):
     return f'{value:.{digits}g}'
 
 
-def eigenvalue_text(e):
-    """Return an eigenvalue as text: ``-2.5`` or ``-1.61 +/- 5.8j``."""
-    e = complex(e)
-    if e.imag == 0.0:
-        return f'{e.real:.4g}'
-    return f'{e.real:.4g} +/- {abs(e.imag):.4g}j'
-
-
 def _table(header, rows):
     """Return lines of a left-aligned text table."""
     widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
@@ -127,7 +119,7 @@ def report_lines(model, advice, x, u):
                      f'and the inputs at start ({_vector(model.input_names, u)})')
     shown = [e for e in advice.eigenvalues if not (e.imag < 0 and e.conjugate()
                                                    in advice.eigenvalues)]
-    lines.append('  ' + (', '.join(eigenvalue_text(e) for e in shown) or 'none nonzero'))
+    lines.append('  ' + (', '.join(format_eigenvalue(e) for e in shown) or 'none nonzero'))
     if advice.zero:
         lines.append(f'  at zero (pure integrators, no root error; skipped): {len(advice.zero)}')
     bandwidth = advice.bandwidth
@@ -161,7 +153,7 @@ def report_lines(model, advice, x, u):
     oscillatory = [e for e in shown if e.imag != 0.0]
     for e in oscillatory:
         wn = abs(e)
-        lines += ['', f'oscillatory mode {eigenvalue_text(e)} 1/s (natural frequency '
+        lines += ['', f'oscillatory mode {format_eigenvalue(e)} 1/s (natural frequency '
                   f'{wn:.4g} rad/s, damping ratio {-e.real / wn + 0.0:.4g}), errors at step '
                   f'{advice.step_size:g} s:']
         mode_rows = []
@@ -190,7 +182,7 @@ def recommendation(advice):
     mode = advice.best_mode
     if mode is not None:
         text += (f': |e_lambda| {mode.magnitude:.3g} <= {advice.target:g} (worst mode '
-                 f'{eigenvalue_text(mode.eigenvalue)} 1/s)')
+                 f'{format_eigenvalue(mode.eigenvalue)} 1/s)')
     per_second = max(best.evaluations, 1) / step
     what = 'updates' if best.evaluations == 0 else 'derivative evaluations'
     text += f', {per_second:.4g} {what} per simulated second'

@@ -87,7 +87,7 @@ def _run_one(name, args):
     """Run and report one scenario; return ``(status, health word, spec word)``."""
     try:
         scenario = load_scenario(name, args.params_file, args.duration)
-        offline.check(scenario)
+        setup = offline.check(scenario)
         passive = None
         if scenario.disturbance_input:
             passive = offline.passive_peak(scenario)[0]
@@ -115,7 +115,7 @@ def _run_one(name, args):
     except ValueError as err:
         print(f'loop: error: {name}: {err}', file=sys.stderr, flush=True)
         return CONFIG_ERROR, 'error', '-'
-    _print(format_report(scenario, trace, evaluation, health))
+    _print(format_report(scenario, trace, evaluation, health, setup))
     spec = 'PASS' if evaluation.passed else 'FAIL'
     if health is not None and not health.healthy:
         return UNHEALTHY, 'not healthy', spec

@@ -89,6 +89,11 @@ def check(scenario):
     """
     Build every core object of the scenario once, as its nodes will at start.
 
+    Returns
+    -------
+    dynsim_ros.settings.plant_setup.PlantSetup
+        The plant's setup (its stability and root-error reports).
+
     Raises
     ------
     ValueError
@@ -96,11 +101,12 @@ def check(scenario):
         the parameter), so that no node needs to be started to find out.
 
     """
-    plant_setup(scenario)
+    setup = plant_setup(scenario)
     build_sensor(scenario)
     build_controller(scenario)
     if scenario.disturbance_input:
         Signal(scenario.params['signal'].get('profile', 'const:0'))
+    return setup
 
 
 def _ratio(scenario, role):

@@ -11,6 +11,7 @@ seconds, the overshoot and the steady-state error in percent of the step.
 
 import math
 
+from dynsim_ros.numerics.integrators.stability import format_eigenvalue
 from dynsim_ros.runtime.diagnostics import NOT_AVAILABLE, PlantKeys
 
 
@@ -140,7 +141,18 @@ def _ms(seconds):
         return 'n/a'
 
 
-def format_report(scenario, trace, evaluation, health=None):
+def accuracy_line(setup):
+    """Return the line of the plant's method, step and characteristic-root error."""
+    accuracy = setup.accuracy
+    text = (f'  plant integrator        {setup.integrator.name}, input policy '
+            f'{setup.policy.name}, step {setup.step_size:g} s: root error ')
+    if accuracy.worst is None:
+        return text + 'n/a (no nonzero eigenvalue)'
+    mode = format_eigenvalue(accuracy.worst.eigenvalue)
+    return text + f'|e_lambda| {accuracy.root_error:.3g} (worst mode {mode} 1/s)'
+
+
+def format_report(scenario, trace, evaluation, health=None, setup=None):
     """
     Return the report of one run as a list of lines.
 
@@ -154,6 +166,8 @@ def format_report(scenario, trace, evaluation, health=None):
         Metrics and verdicts.
     health : dynsim_ros.loop.health.Health, optional
         An online run's health.
+    setup : dynsim_ros.settings.plant_setup.PlantSetup, optional
+        The plant's setup: adds its characteristic-root error at the step.
 
     """
     step = scenario.step
@@ -167,8 +181,10 @@ def format_report(scenario, trace, evaluation, health=None):
         '  sample times: plant {:g} s, sensor {:g} s, controller {:g} s'.format(
             scenario.step_size, scenario.sample_time('sensor'),
             scenario.sample_time('controller')),
-        'metrics:',
     ]
+    if setup is not None:
+        lines.append(accuracy_line(setup))
+    lines.append('metrics:')
     lines += metric_lines(scenario, evaluation)
     lines.append('requirements:')
     lines += verdict_lines(evaluation, scenario.unit(scenario.command_input))

@@ -9,7 +9,7 @@ the reserved topic names, the failsafe inputs (one per input, each within
 its input's range), the integrator against the model and the policy
 against the integrator (as the :class:`~dynsim_ros.numerics.simulation.Simulation`
 it builds does, the one place of those two checks), then the step size's
-stability.
+stability; it also gives the characteristic-root error at the step.
 
 Operating point of the stability check: a nonlinear plant is linearised
 about its initial state and the inputs in force at ``t = 0``.  For an
@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 from dynsim_ros.models import make_model
 from dynsim_ros.numerics.integrators import make_integrator
+from dynsim_ros.numerics.integrators.root_error import plant_root_error
 from dynsim_ros.numerics.integrators.stability import check_step
 from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.simulation import Simulation
@@ -51,6 +52,8 @@ class PlantSetup:
         Frame length [s].
     report : dynsim_ros.numerics.integrators.stability.StabilityReport
         The stability verdict about the operating point.
+    accuracy : dynsim_ros.numerics.integrators.root_error.RootErrorReport
+        The characteristic-root error at the step about the same point.
     failsafe : numpy.ndarray
         The input vector before any sample (``failsafe_inputs`` or zeros).
     operating_input : numpy.ndarray
@@ -67,9 +70,15 @@ class PlantSetup:
     simulation: Simulation
     step_size: float
     report: object
+    accuracy: object
     failsafe: np.ndarray
     operating_input: np.ndarray
     inputs: object = None
+
+    @property
+    def root_error(self):
+        """Return the worst ``|e_lambda|`` at the step, or None without a nonzero eigenvalue."""
+        return self.accuracy.root_error
 
     @property
     def warning(self):
@@ -157,5 +166,6 @@ def setup_plant(plant, values, inputs=None):
     with np.errstate(all='ignore'):
         report = check_step(model, integrator, step_size,
                             allow_unstable=settings['allow_unstable'], u=u0)
+        accuracy = plant_root_error(model, integrator, step_size, u=u0)
     return PlantSetup(plant, model, integrator, policy, simulation, step_size, report,
-                      failsafe, u0, u)
+                      accuracy, failsafe, u0, u)

@@ -93,7 +93,7 @@ class StabilityReport:
         step, limit = format_steps(self.step_size, self.max_step)
         return (f"step_size {step} s is unstable for '{self.integrator}' on "
                 f"'{self.model}' (limiting eigenvalue "
-                f'{_format_eigenvalue(self.limiting_eigenvalue)} 1/s); the largest stable '
+                f'{format_eigenvalue(self.limiting_eigenvalue)} 1/s); the largest stable '
                 f'step is {limit} s; choose a smaller step_size, another '
                 'integrator, or allow_unstable')
 
@@ -222,8 +222,9 @@ def plant_eigenvalues(model, x=None, u=None):
     return np.linalg.eigvals(a) if a.size else np.zeros(0, dtype=complex)
 
 
-def _format_eigenvalue(e):
-    """Return ``e`` as text: ``-12.3`` or ``-1.61 +/- 5.8j``."""
+def format_eigenvalue(e):
+    """Return ``e`` as text: ``-12.3`` or ``-1.61 +/- 5.8j`` (a conjugate pair)."""
+    e = complex(e)
     if e.imag == 0.0:
         return f'{e.real:.4g}'
     return f'{e.real:.4g} +/- {abs(e.imag):.4g}j'
