@@ -62,7 +62,7 @@ H_NS = 10_000_000
 #: The diagnostics keys the node documents (plus three per input).
 DIAGNOSTIC_KEYS = {
     'plant', 'mode', 'simulated_time', 'integrator', 'input_policy', 'step_size',
-    'max_stable_step', 'stability_margin', 'frames_run', 'late_callbacks',
+    'max_stable_step', 'stability_margin', 'root_error', 'frames_run', 'late_callbacks',
     'catch_up_frames', 'slips', 'slipped_frames', 'clock_jumps_back', 'lateness_p50',
     'lateness_p99', 'lateness_max', 'compute_mean', 'compute_max', 'real_time_factor',
     'model_health', 'fault'}
@@ -559,6 +559,8 @@ def check_diagnostics(inst, name, rejected):
         assert values['plant'] == inst.plant and values['integrator'] == 'rk4'
         assert values['step_size'] == '0.01' and values['fault'] == ''
         assert values['mode'] in ('running', 'paused')
+        # rk4 at 0.01 s is accurate on every preset (the aircraft's -20 1/s: 1.6e-5).
+        assert 0.0 <= float(values['root_error']) < 1e-3, values['root_error']
         level = status.level[0]
         # OK when healthy; a WARN may only say that the machine was slow (it is shared).
         # No slips: the stamps are gap-free (a resume re-anchors without slipping).

@@ -143,6 +143,11 @@ def test_tank_plant_with_config_and_namespace():
         code, err = stop(proc, signal.SIGINT)
         assert code == 0, err
         assert 'Traceback' not in err, err
+        # The start-up line gives the root error of rk4 at 0.01 s on lambda = -1/(A R):
+        # to leading order (lambda h)^4 / 120.
+        z = 0.01 / (LAB_AREA * LAB_RESISTANCE)
+        reported = float(err.split('root error ')[1].split(';')[0])
+        assert reported == pytest.approx(z ** 4 / 120, rel=0.01)
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -19,7 +19,7 @@ from dynsim_ros.nodes.common import (
     ParameterBinding, params_files, refuse_unknown_overrides, run_node, StartupError,
     WARN_PERIOD)
 from dynsim_ros.nodes.diagnostics import StatusPublisher
-from dynsim_ros.runtime.diagnostics import input_key, PLANT, PlantKeys
+from dynsim_ros.runtime.diagnostics import input_key, NOT_AVAILABLE, PLANT, PlantKeys
 from dynsim_ros.runtime.input_stream import InputStream
 from dynsim_ros.runtime.plant_health import assess, FAULT, PAUSED, RUNNING, WAITING
 from dynsim_ros.runtime.scheduling import FrameScheduler
@@ -92,7 +92,7 @@ class PlantNode(Node):
         refuse_unknown_overrides(self, f'the {plant} plant node')
         values = self._params.values
         setup = self._build(values)
-        self._report = setup.report
+        self._report, self._accuracy = setup.report, setup.accuracy
         self._h = setup.step_size
         self._h_ns = round(self._h * 1e9)
         self._sim = setup.simulation
@@ -170,11 +170,12 @@ class PlantNode(Node):
 
     def _log_start(self):
         """Log what runs, and warn about an allowed unstable step."""
-        r = self._report
+        r, e = self._report, self._accuracy.root_error
         self.get_logger().info(
             f"{self._plant} plant: integrator {self._params['integrator']}, input policy "
             f"{self._params['input_policy']}, step {self._h:g} s, stability margin "
-            f'{r.margin:.3g}; inputs {_labelled(self._sim.model, self._input_names)}; '
+            f"{r.margin:.3g}, root error {NOT_AVAILABLE if e is None else f'{e:.3g}'}; "
+            f'inputs {_labelled(self._sim.model, self._input_names)}; '
             f'publishing {_labelled(self._sim.model, self._topics)} and state')
         if not r.stable:
             self.get_logger().warn(r.message + UNSTABLE_NOTE)
@@ -214,7 +215,7 @@ class PlantNode(Node):
             model=setup.model if model_names & set(changed) else None,
             integrator=setup.integrator if 'integrator' in changed else None,
             policy=setup.policy if 'input_policy' in changed else None)
-        self._report = setup.report
+        self._report, self._accuracy = setup.report, setup.accuracy
         self._scheduler.max_catch_up = values['max_catch_up_frames']
         self._inputs.timeout = round(values['input_timeout'] * 1e9)
         self._inputs.failsafe = values['failsafe_inputs']
@@ -472,6 +473,7 @@ class PlantNode(Node):
             (k.INPUT_POLICY, self._params['input_policy']),
             (k.STEP_SIZE, self._h), (k.MAX_STABLE_STEP, float(r.max_step)),
             (k.STABILITY_MARGIN, float(r.margin)),
+            (k.ROOT_ERROR, self._accuracy.root_error),
             (k.FRAMES_RUN, stats.frames), (k.LATE_CALLBACKS, stats.late_callbacks),
             (k.CATCH_UP_FRAMES, stats.catch_up_frames), (k.SLIPS, stats.slips),
             (k.SLIPPED_FRAMES, stats.dropped_frames),

@@ -51,6 +51,7 @@ class PlantKeys:
     STEP_SIZE = 'step_size'
     MAX_STABLE_STEP = 'max_stable_step'
     STABILITY_MARGIN = 'stability_margin'
+    ROOT_ERROR = 'root_error'
     FRAMES_RUN = 'frames_run'
     LATE_CALLBACKS = 'late_callbacks'
     CATCH_UP_FRAMES = 'catch_up_frames'
