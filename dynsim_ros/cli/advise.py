@@ -16,6 +16,7 @@ import sys
 from dynsim_ros.cli.simulate import one_line, OneLineParser, resolve_values
 from dynsim_ros.models import MODELS
 from dynsim_ros.numerics.advice import advise, INPUT_BANDWIDTH, TARGET_ERROR
+from dynsim_ros.numerics.integrators.root_error import one_of_each_pair
 from dynsim_ros.numerics.integrators.stability import format_eigenvalue, plant_eigenvalues
 from dynsim_ros.numerics.policies import STREAM_POLICIES
 from dynsim_ros.settings import plant as plant_settings
@@ -117,8 +118,7 @@ def report_lines(model, advice, x, u):
         lines.append(f"plant '{model.name}' (nonlinear): eigenvalues [1/s] of its "
                      f'linearisation about the initial state ({_vector(model.state_names, x)}) '
                      f'and the inputs at start ({_vector(model.input_names, u)})')
-    shown = [e for e in advice.eigenvalues if not (e.imag < 0 and e.conjugate()
-                                                   in advice.eigenvalues)]
+    shown = one_of_each_pair(advice.eigenvalues)
     lines.append('  ' + (', '.join(format_eigenvalue(e) for e in shown) or 'none nonzero'))
     if advice.zero:
         lines.append(f'  at zero (pure integrators, no root error; skipped): {len(advice.zero)}')
@@ -183,6 +183,10 @@ def recommendation(advice):
     if mode is not None:
         text += (f': |e_lambda| {mode.magnitude:.3g} <= {advice.target:g} (worst mode '
                  f'{format_eigenvalue(mode.eigenvalue)} 1/s)')
+    if advice.best_input is not None:
+        g = advice.best_input
+        text += (f'; input at {advice.bandwidth:g} Hz: gain {abs(g):.6f}, phase '
+                 f'{math.atan2(g.imag, g.real):.3g} rad (|G - 1| {abs(g - 1.0):.3g})')
     per_second = max(best.evaluations, 1) / step
     what = 'updates' if best.evaluations == 0 else 'derivative evaluations'
     text += f', {per_second:.4g} {what} per simulated second'

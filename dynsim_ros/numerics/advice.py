@@ -119,6 +119,8 @@ class Advice:
         The recommendation; None when no method qualifies.
     best_mode : ModeError or None
         The recommendation's worst mode at the step it runs at.
+    best_input : complex or None
+        Its input error at the bandwidth at that step (None without a bandwidth).
     derivative_time : float
         Measured time of one derivative evaluation here [s].
     update_time : float or None
@@ -135,6 +137,7 @@ class Advice:
     methods: tuple
     best: object
     best_mode: object
+    best_input: complex
     derivative_time: float
     update_time: float
 
@@ -258,8 +261,13 @@ def advise(model, eigenvalues, step_size, target=TARGET_ERROR.default, policy='h
     candidates = [m for m in methods
                   if not m.applicable and m.realtime_compatible and m.recommended_step]
     best = min(candidates, key=lambda m: m.cost(step_size), default=None)
-    best_mode = None if best is None else worst_error(
-        INTEGRATORS[best.integrator](), nonzero, best.run_step(step_size))
+    best_mode = best_input = None
+    if best is not None:
+        run_step = best.run_step(step_size)
+        best_mode = worst_error(INTEGRATORS[best.integrator](), nonzero, run_step)
+        if bandwidth is not None:
+            best_input = input_error(INTEGRATORS[best.integrator](), policy,
+                                     2.0 * math.pi * bandwidth * run_step)
     x = np.asarray(model.initial_state() if x is None else x, dtype=float)
     u = np.zeros(len(model.input_names)) if u is None else np.asarray(u, dtype=float)
     derivative_time = time_call(lambda: model.f(0.0, x, u))
@@ -269,4 +277,4 @@ def advise(model, eigenvalues, step_size, target=TARGET_ERROR.default, policy='h
         zoh.matrices(model, step_size)
         update_time = time_call(lambda: zoh.step(model, 0.0, x, step_size, lambda c: u))
     return Advice(float(step_size), float(target), bandwidth, policy, nonzero, zero, methods,
-                  best, best_mode, derivative_time, update_time)
+                  best, best_mode, best_input, derivative_time, update_time)

@@ -66,8 +66,8 @@ def split_zero(eigenvalues):
     return nonzero, zero
 
 
-def _one_of_each_pair(eigenvalues):
-    """Drop ``lambda`` when its conjugate (with ``Im > 0``) is there: both have one error."""
+def one_of_each_pair(eigenvalues):
+    """Return the eigenvalues without those with ``Im < 0`` whose conjugate is there."""
     return tuple(e for e in eigenvalues
                  if not (e.imag < 0.0 and e.conjugate() in eigenvalues))
 
@@ -217,7 +217,7 @@ def mode_errors(integrator, eigenvalues, step_size):
     infinite order (``zoh``: ``zeta = exp(z)``) has no error: ``lambda* =
     lambda`` exactly, not within rounding.
     """
-    modes = _one_of_each_pair(split_zero(eigenvalues)[0])
+    modes = one_of_each_pair(split_zero(eigenvalues)[0])
     if not modes:
         return []
     lam = np.array(modes, dtype=complex)
@@ -289,7 +289,7 @@ def target_step(integrator, eigenvalues, target):
     best = max_stable_step(integrator, eigenvalues)
     if math.isinf(integrator.order):
         return best
-    for e in _one_of_each_pair(split_zero(eigenvalues)[0]):
+    for e in one_of_each_pair(split_zero(eigenvalues)[0]):
         r_end = min(Z_ERROR_MAX, best * abs(e) * (1.0 + 1e-9))
         best = min(best, _ray_error_limit(integrator, e / abs(e), target, r_end) / abs(e))
     return best
