@@ -19,6 +19,8 @@ console_scripts = [
     'sensor = dynsim_ros.nodes.sensor_node:main',
     'controller = dynsim_ros.nodes.controller_node:main',
     'loop = dynsim_ros.cli.loop:main',
+    'record = dynsim_ros.cli.record:main',
+    'report = dynsim_ros.cli.report:main',
     'signal = dynsim_ros.nodes.signal_node:main',
     'advise = dynsim_ros.cli.advise:main',
 ] + [

@@ -18,11 +18,11 @@ over ``/**``; else its first block), ``--set``, then the dedicated flags.
 A bad argument exits with status 2 and one ``simulate: error:`` line.
 """
 
-import argparse
 import dataclasses
 import os
 import sys
 
+from dynsim_ros.cli.common import one_line, OneLineParser
 from dynsim_ros.models import MODELS
 from dynsim_ros.numerics.open_loop import frame_count, input_function, run, whole_frames
 from dynsim_ros.numerics.policies import POLICY_NAMES
@@ -63,14 +63,6 @@ def _settings():
     return specs
 
 
-class OneLineParser(argparse.ArgumentParser):
-    """Argument parser whose usage errors are one ``PROG: error:`` line, like the rest."""
-
-    def error(self, message):
-        """Print one error line (pointing at ``--help``) and exit with status 2."""
-        self.exit(2, f'{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n')
-
-
 def build_parser():
     """Return the argument parser of ``simulate``."""
     parser = OneLineParser(
@@ -101,11 +93,6 @@ def build_parser():
                         help='run even when the step is beyond the stability limit')
     parser.add_argument('--csv', metavar='FILE', help='write the CSV here, not to stdout')
     return parser
-
-
-def one_line(text):
-    """Return ``text`` on one line."""
-    return ' '.join(str(text).split())
 
 
 def resolve_values(plant, params_file, sets, specs, flags):
