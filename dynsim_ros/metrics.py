@@ -138,6 +138,20 @@ def step_info(t, y, y0=None, yfinal=None, settling_threshold=0.02, rise_limits=(
     }
 
 
+def crossing_time(t, y, y0, yfinal, fraction):
+    """
+    Return when ``y`` first reaches ``y0 + fraction (yfinal - y0)``, from ``t[0]`` [s].
+
+    The crossing is interpolated as in :func:`step_info` (its rise time is
+    the difference of two of these); NaN if it never does.
+    """
+    t, y = _arrays(t, y)
+    step = float(yfinal) - float(y0)
+    if step == 0.0 or not math.isfinite(step):
+        raise ValueError(f'no step: y0 = {y0:g} and yfinal = {yfinal:g}')
+    return _first_crossing(t, (y - float(y0)) / step, float(fraction)) - float(t[0])
+
+
 def peak_abs(t, y):
     """
     Return ``(peak, peak_time)``: the largest ``|y|`` and when it first occurs.

@@ -3,7 +3,7 @@
 
     simulate PLANT [--params-file FILE] [--set NAME=VALUE]... [--integrator NAME]
              [--step-size SECONDS] [--duration SECONDS] [--input NAME=SPEC]...
-             [--input-policy POLICY] [--allow-unstable] [--csv FILE]
+             [--input-policy POLICY] [--allow-unstable] [--csv FILE] [--plot FILE]
 
 The numbers are those of the plant node (same model, integrator, policy and
 stepping code), without ROS.  The CSV has a header ``t``, the state names,
@@ -23,6 +23,7 @@ import os
 import sys
 
 from dynsim_ros.cli.common import one_line, OneLineParser
+from dynsim_ros.loop.plots import plot_format, plot_open_loop
 from dynsim_ros.models import MODELS
 from dynsim_ros.numerics.open_loop import frame_count, input_function, run, whole_frames
 from dynsim_ros.numerics.policies import POLICY_NAMES
@@ -92,6 +93,9 @@ def build_parser():
     parser.add_argument('--allow-unstable', action='store_true', default=None,
                         help='run even when the step is beyond the stability limit')
     parser.add_argument('--csv', metavar='FILE', help='write the CSV here, not to stdout')
+    parser.add_argument('--plot', metavar='FILE',
+                        help='also draw every state and output against time, one axis per '
+                             'unit (.png, .svg or .pdf)')
     return parser
 
 
@@ -259,6 +263,8 @@ def main(argv=None):
     """Run ``simulate``; return the exit status (0, or 2 for a bad argument)."""
     args = build_parser().parse_args(argv)
     try:
+        if args.plot:
+            plot_format(args.plot)
         job = prepare(args)
         for warning in job['warnings']:
             print(f'{PROG}: warning: {one_line(warning)}', file=sys.stderr)
@@ -269,6 +275,10 @@ def main(argv=None):
             print(f'{PROG}: warning: the state is not finite from t = {stop:g} s on '
                   '(an unstable plant, or a step beyond the stability limit)', file=sys.stderr)
         _write(csv_lines(job['model'], times, states, outputs), args.csv)
+        if args.plot:
+            plot_open_loop(args.plot, job['model'], times, states, outputs,
+                           title=f"{args.plant}: {job['integrator'].name}, "
+                                 f"step {job['step_size']:g} s, input policy {job['policy']}")
     except ValueError as err:
         print(f'{PROG}: error: {one_line(err)}', file=sys.stderr)
         return 2
