@@ -4,7 +4,7 @@
 Usage::
 
     loop SCENARIO [SCENARIO ...] [--duration SECONDS] [--params-file FILE]
-         [--offline [--transport sample|none]] [--strict]
+         [--offline [--transport sample|none]] [--strict] [--record DIR] [--plot FILE]
 
 ``SCENARIO`` is ``tank``, ``table``, ``aircraft_pitch`` or ``all`` (every
 one, in that order).  Without ``--offline`` each scenario runs in real time:
@@ -19,6 +19,14 @@ without ROS, as fast as it can (:mod:`dynsim_ros.loop.offline`).  Manual:
 keyed ``/<scenario>/<node>`` or ``/**/<node>`` (and ``dynsim_loop`` for the
 runner's settings), e.g. to retune the controller.
 
+``--record DIR`` (online runs) records every topic of the scenario's
+namespace, ``/diagnostics`` and ``/clock`` (when it exists) into a rosbag2
+bag in MCAP storage at DIR, with the run's description as MCAP metadata
+(:mod:`dynsim_ros.loop.replay`); ``report DIR`` judges it again.
+``--plot FILE`` draws the run (:mod:`dynsim_ros.loop.plots`; ``.png``,
+``.svg`` or ``.pdf``).  With several scenarios each gets its own:
+``DIR/<scenario>`` and ``FILE`` with ``_<scenario>`` before the extension.
+
 Exit status
     0  every run healthy (requirements are printed PASS/FAIL; a FAIL alone
        does not change the status unless ``--strict``);
@@ -31,6 +39,7 @@ Exit status
 """
 
 import argparse
+import pathlib
 import sys
 
 from dynsim_ros.loop import offline
@@ -64,6 +73,12 @@ def parser():
                    'delay per hop, the online worst case (default); none = no delay')
     p.add_argument('--strict', action='store_true',
                    help='exit with status 1 when a requirement fails')
+    p.add_argument('--record', metavar='DIR',
+                   help="record the run's topics into a rosbag2 MCAP bag at DIR (online; "
+                   'DIR/<scenario> with several scenarios)')
+    p.add_argument('--plot', metavar='FILE',
+                   help='draw the run into FILE (.png, .svg or .pdf; FILE_<scenario>.EXT '
+                   'with several scenarios)')
     return p
 
 
@@ -83,7 +98,25 @@ def _print(lines):
     print('\n'.join(lines), flush=True)
 
 
-def _run_one(name, args):
+def _per_scenario(path, name, several):
+    """Return ``path`` for one scenario of several (``DIR/<name>``, ``FILE_<name>.EXT``)."""
+    if path is None or not several:
+        return path
+    path = pathlib.Path(path)
+    return str(path / name) if not path.suffix else str(path.with_name(
+        f'{path.stem}_{name}{path.suffix}'))
+
+
+def plot(path, scenario, trace, evaluation, health=None):
+    """Draw a run into ``path`` (with the passive response of a disturbance scenario)."""
+    from dynsim_ros.loop.plots import plot_run
+    passive = None
+    if scenario.disturbance_input:
+        passive = offline.run(scenario, transport='none', controller_on=False)
+    plot_run(path, scenario, trace, evaluation, health, passive)
+
+
+def _run_one(name, args, several=False):
     """Run and report one scenario; return ``(status, health word, spec word)``."""
     try:
         scenario = load_scenario(name, args.params_file, args.duration)
@@ -95,18 +128,30 @@ def _run_one(name, args):
         print(f'loop: error: {name}: {err}', file=sys.stderr, flush=True)
         return CONFIG_ERROR, 'error', '-'
     health = None
+    record = _per_scenario(args.record, name, several)
     try:
         if args.offline:
             trace = offline.run(scenario, transport=args.transport)
         else:
             from dynsim_ros.loop import online
             from dynsim_ros.loop.processes import OnlineError
+            from dynsim_ros.recording.bag import BagError, BagWriter
+            try:
+                writer = BagWriter(record) if record else None
+            except BagError as err:
+                print(f'loop: error: {name}: --record: {err}', file=sys.stderr, flush=True)
+                return CONFIG_ERROR, 'error', '-'
             try:
                 trace, health = online.run(
-                    scenario, log=lambda text: print(f'[{name}] {text}', flush=True))
+                    scenario, log=lambda text: print(f'[{name}] {text}', flush=True),
+                    writer=writer)
             except OnlineError as err:
                 print(f'loop: error: {name}: {err}', file=sys.stderr, flush=True)
                 return UNHEALTHY, 'error', '-'
+            finally:
+                if writer is not None:
+                    print(f'[{name}] recorded {sum(writer.counts().values())} messages on '
+                          f'{len(writer.counts())} topics into {writer.directory}', flush=True)
         evaluation = evaluate(scenario, trace, passive)
     except EvaluationError as err:
         print(f'loop: error: {name}: the run cannot be judged: {err}', file=sys.stderr,
@@ -116,6 +161,15 @@ def _run_one(name, args):
         print(f'loop: error: {name}: {err}', file=sys.stderr, flush=True)
         return CONFIG_ERROR, 'error', '-'
     _print(format_report(scenario, trace, evaluation, health, setup))
+    if args.plot:
+        from dynsim_ros.loop.plots import PlotError
+        path = _per_scenario(args.plot, name, several)
+        try:
+            plot(path, scenario, trace, evaluation, health)
+        except PlotError as err:
+            print(f'loop: error: {name}: {err}', file=sys.stderr, flush=True)
+            return CONFIG_ERROR, 'error', '-'
+        print(f'[{name}] plot written to {path}', flush=True)
     spec = 'PASS' if evaluation.passed else 'FAIL'
     if health is not None and not health.healthy:
         return UNHEALTHY, 'not healthy', spec
@@ -132,10 +186,26 @@ def main(argv=None):
     if args.duration is not None and not args.duration > 0.0:
         p.error(f'--duration {args.duration!r}: a number of seconds > 0')
     names = _names(args, p)
+    if args.record and args.offline:
+        p.error('--record records an online run over ROS 2 topics; drop --offline')
+    if args.plot:
+        from dynsim_ros.loop.plots import plot_format, PlotError
+        try:
+            plot_format(args.plot)
+        except PlotError as err:
+            p.error(str(err))
+    several = len(names) > 1
+    if args.record:
+        from dynsim_ros.recording.bag import BagError, check_new_directory
+        try:
+            for name in names:
+                check_new_directory(_per_scenario(args.record, name, several))
+        except BagError as err:
+            p.error(f'--record: {err}')
     status, rows = OK, []
     try:
         for name in names:
-            code, health, spec = _run_one(name, args)
+            code, health, spec = _run_one(name, args, several)
             status = max(status, code)
             rows.append((name, health, spec))
     except KeyboardInterrupt:

@@ -2,9 +2,12 @@
 The loop monitor: an rclpy node that records a scenario's topics and statuses.
 
 :class:`Monitor` lives in the scenario's namespace as ``loop_monitor`` and
-keeps every sample with its arrival time; :class:`MonitorThread` spins it in
-its own rclpy context on a background thread; :func:`lacking` says what a
-just-started node has not yet shown in the ROS graph or on its topics.
+keeps every sample with its arrival time (the record keeping itself,
+:class:`LoopRecords`, makes no ROS calls, so a bag can be read back with
+it); :class:`MonitorThread` spins it in its own rclpy context on a
+background thread, with a recorder when the run is recorded;
+:func:`lacking` says what a just-started node has not yet shown in the ROS
+graph or on its topics.
 """
 
 import math
@@ -26,39 +29,42 @@ STATUS_RECORDS = {PLANT: 'diagnostics', SENSOR: 'sensor', CONTROLLER: 'controlle
                   SIGNAL: 'signal'}
 
 
-class Monitor(Node):
+class LoopRecords:
     """
-    The recorder: subscribes to the loop's topics and keeps every sample.
+    The samples of a loop's topics, as the monitor keeps them (no ROS calls).
 
     Each record is ``(arrival [s], value)``; the plant's state records are
     ``(stamp [s], value of the controlled output, arrival [s])``; the status
     records (``diagnostics`` for the plant, ``sensor``, ``controller``,
     ``signal``) are ``(arrival [s], level, message, {key: value})``.  Times
-    are seconds since ``origin`` (system clock, ns).
+    are seconds since ``origin`` (system clock, ns).  :meth:`handlers` says
+    which callback takes which topic: the monitor node subscribes them, and
+    :mod:`dynsim_ros.loop.replay` feeds them the messages of a bag.
     """
 
-    def __init__(self, scenario, context, origin):
-        super().__init__('loop_monitor', namespace=scenario.namespace, context=context)
+    def __init__(self, scenario, origin):
         self.origin = origin
         self.scenario = scenario
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
         self.records = {'setpoint': [], 'measurement': [], 'command': [], 'output': [],
                         'disturbance': [], 'state': []}
         self.records.update({key: [] for key in STATUS_RECORDS.values()})
+        self._statuses = {status_name(scenario.fqn(n.name), n.role): STATUS_RECORDS[n.role]
+                          for n in scenario.nodes()}
+        self._state_index = None
+
+    def handlers(self):
+        """Return ``{topic: (message type, callback(msg, info))}``, topics fully qualified."""
+        scenario = self.scenario
         topics = {'setpoint': 'setpoint', 'measurement': 'measurement', 'command': 'command',
                   'output': scenario.controlled_output}
         if scenario.disturbance_input:
             topics['disturbance'] = scenario.disturbance_input
-        for key, topic in topics.items():
-            self.create_subscription(
-                Float64, topic, lambda msg, info, key=key: self._on_value(key, msg, info), qos)
-        self.create_subscription(JointState, 'state', self._on_state, qos)
-        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, qos)
-        self._statuses = {status_name(scenario.fqn(n.name), n.role): STATUS_RECORDS[n.role]
-                          for n in scenario.nodes()}
-        self._state_index = None
+        out = {f'{scenario.namespace}/{topic}': (
+            'std_msgs/msg/Float64', lambda msg, info, key=key: self._on_value(key, msg, info))
+            for key, topic in topics.items()}
+        out[f'{scenario.namespace}/state'] = ('sensor_msgs/msg/JointState', self._on_state)
+        out['/diagnostics'] = ('diagnostic_msgs/msg/DiagnosticArray', self._on_diagnostics)
+        return out
 
     def _arrival(self, info):
         """Return a message's reception time [s since origin]."""
@@ -97,6 +103,32 @@ class Monitor(Node):
             level = status.level[0] if isinstance(status.level, bytes) else int(status.level)
             values = {kv.key: kv.value for kv in status.values}
             self.records[key].append((self._arrival(info), level, status.message, values))
+
+
+class Monitor(LoopRecords, Node):
+    """
+    The recorder: subscribes to the loop's topics and keeps every sample.
+
+    See :class:`LoopRecords`.  With a ``recorder``
+    (:class:`dynsim_ros.recording.recorder.Recorder`) the monitor takes its
+    messages from the recorder's subscriptions, so a bag holds exactly the
+    messages and reception times that the live report is computed from.
+    """
+
+    def __init__(self, scenario, context, origin, recorder=None):
+        Node.__init__(self, 'loop_monitor', namespace=scenario.namespace, context=context)
+        LoopRecords.__init__(self, scenario, origin)
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+        types = {'std_msgs/msg/Float64': Float64, 'sensor_msgs/msg/JointState': JointState,
+                 'diagnostic_msgs/msg/DiagnosticArray': DiagnosticArray}
+        for topic, (type_name, callback) in self.handlers().items():
+            if recorder is not None:
+                recorder.add(topic, type_name)
+                recorder.listen(topic, callback)
+            else:
+                self.create_subscription(types[type_name], topic, callback, qos)
 
     def has(self, kind, topic, node_name):
         """Return whether the graph shows ``node_name`` of the scenario on ``topic``."""
@@ -139,15 +171,26 @@ class MonitorThread:
         What to record.
     origin : int
         System-clock time [ns] that the records' times count from.
+    writer : dynsim_ros.recording.bag.BagWriter, optional
+        Also record every topic of the scenario's namespace, ``/diagnostics``
+        and ``/clock`` into this bag, through a
+        :class:`~dynsim_ros.recording.recorder.Recorder` that feeds the monitor.
 
     """
 
-    def __init__(self, scenario, origin):
+    def __init__(self, scenario, origin, writer=None):
         self.context = Context()
         rclpy.init(args=[], context=self.context)
-        self.monitor = Monitor(scenario, self.context, origin)
+        self.recorder = None
+        if writer is not None:
+            from dynsim_ros.recording.recorder import Recorder
+            self.recorder = Recorder(writer, ['/diagnostics'], scenario.namespace,
+                                     context=self.context, name='loop_recorder')
+        self.monitor = Monitor(scenario, self.context, origin, self.recorder)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.monitor)
+        if self.recorder is not None:
+            self.executor.add_node(self.recorder)
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
 
@@ -163,6 +206,8 @@ class MonitorThread:
         try:
             self.executor.shutdown(timeout_sec=2.0)
         finally:
+            self.thread.join(timeout=2.0)
+            if self.recorder is not None:
+                self.recorder.destroy_node()
             self.monitor.destroy_node()
             rclpy.try_shutdown(context=self.context)
-            self.thread.join(timeout=2.0)

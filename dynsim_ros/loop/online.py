@@ -33,12 +33,17 @@ DIAGNOSTICS_PERIOD = PLANT_DEFAULTS['diagnostics_period']
 class _Run:
     """The state of one online run (processes and the monitor's thread)."""
 
-    def __init__(self, scenario):
+    def __init__(self, scenario, writer=None):
         self.scenario = scenario
         self.processes = []
-        self.spinner = MonitorThread(scenario, time.time_ns())
-        self.monitor = self.spinner.monitor
+        self.writer = writer
+        origin = time.time_ns()
         self.logdir = pathlib.Path(tempfile.mkdtemp(prefix=f'dynsim_loop_{scenario.name}_'))
+        if writer is not None:
+            from dynsim_ros.loop.replay import run_metadata, RUN_RECORD
+            writer.add_metadata(RUN_RECORD, run_metadata(scenario, origin, self.logdir))
+        self.spinner = MonitorThread(scenario, origin, writer)
+        self.monitor = self.spinner.monitor
 
     def check_processes(self):
         """Raise OnlineError when a started node has exited."""
@@ -84,15 +89,21 @@ class _Run:
         return input_fed(self.monitor.records['diagnostics'], input_name, before)
 
     def stop(self):
-        """Stop every node (last started first) and the monitor; return exit codes."""
+        """Stop every node (last started first), the monitor and a recording; return exit codes."""
         codes = {}
         for proc in reversed(self.processes):
             codes[proc.name] = proc.stop()
-        self.spinner.shutdown()
+        try:
+            self.spinner.shutdown()
+        finally:
+            if self.writer is not None:
+                from dynsim_ros.loop.replay import end_metadata, RUN_END_RECORD
+                self.writer.add_metadata(RUN_END_RECORD, end_metadata(codes))
+                self.writer.close()
         return codes
 
 
-def run(scenario, log=None):
+def run(scenario, log=None, writer=None):
     """
     Run the scenario in real time; return ``(trace, health)``.
 
@@ -105,6 +116,11 @@ def run(scenario, log=None):
         The loaded scenario.
     log : callable, optional
         ``log(text)`` gets progress lines (default: none).
+    writer : dynsim_ros.recording.bag.BagWriter, optional
+        Record every topic of the scenario's namespace, ``/diagnostics`` and
+        ``/clock`` into this bag, with the run's description
+        (:mod:`dynsim_ros.loop.replay`); the monitor then reads the
+        recording's subscriptions.  The bag is finished however the run ends.
 
     Returns
     -------
@@ -124,10 +140,9 @@ def run(scenario, log=None):
     duration = scenario.duration
     step = scenario.step
     h = scenario.step_size
-    period = float(scenario.plant_setting('diagnostics_period') or DIAGNOSTICS_PERIOD)
-    state = _Run(scenario)
+    period = diagnostics_period(scenario)
+    state = _Run(scenario, writer)
     codes = {}
-    problems = []
     try:
         for launch in scenario.nodes():
             if launch.role == 'signal':
@@ -161,29 +176,60 @@ def run(scenario, log=None):
         # One more plant diagnostics, so that its counters cover the whole window.
         state.wait(lambda: any(a > end for a, *_ in list(state.monitor.records['diagnostics'])),
                    3 * period + 2.0, "the plant's diagnostics after the run")
-        inputs = [scenario.command_input] + ([scenario.disturbance_input]
-                                             if scenario.disturbance_input else [])
-        for name in inputs:
-            if not state.plant_received(name, before=t_step + period + 0.05):
-                problems.append(f"the plant's diagnostics did not show input '{name}' "
-                                'received by the step (plus one diagnostics period)')
     finally:
         codes = state.stop()
-    records = state.monitor.records
+    trace, health = judge(scenario, state.monitor.records, t_step, codes, state.logdir)
+    if health.healthy:
+        shutil.rmtree(state.logdir, ignore_errors=True)
+    return trace, health
+
+
+def diagnostics_period(scenario):
+    """Return the plant's diagnostics period [s]."""
+    return float(scenario.plant_setting('diagnostics_period') or DIAGNOSTICS_PERIOD)
+
+
+def judge(scenario, records, t_step, codes, logdir=None):
+    """
+    Return ``(trace, health)`` of a finished run from the monitor's records.
+
+    The same for a live run and for one read back from a bag
+    (:mod:`dynsim_ros.loop.replay`).
+
+    Parameters
+    ----------
+    scenario : dynsim_ros.loop.scenario.Scenario
+        The scenario.
+    records : dict
+        :attr:`dynsim_ros.loop.monitor.LoopRecords.records`.
+    t_step : float
+        When the step arrived [s on the records' axis].
+    codes : dict or None
+        Each node's exit status after SIGINT (None: not known).
+    logdir : str, optional
+        The node logs, named among the problems of an unhealthy run.
+
+    """
+    period = diagnostics_period(scenario)
+    problems = []
+    inputs = [scenario.command_input] + ([scenario.disturbance_input]
+                                         if scenario.disturbance_input else [])
+    for name in inputs:
+        if not input_fed(records['diagnostics'], name, before=t_step + period + 0.05):
+            problems.append(f"the plant's diagnostics did not show input '{name}' "
+                            'received by the step (plus one diagnostics period)')
     trace = _trace(scenario, records)
-    health = assess(records, trace, t_step, duration, scenario.publish_period,
+    health = assess(records, trace, t_step, scenario.duration, scenario.publish_period,
                     scenario.sample_time('controller'), DIAGNOSTICS_PERIOD)
-    health.exit_codes = codes
+    health.exit_codes = dict(codes or {})
     health.problems = problems + health.problems
-    for name, status in codes.items():
+    for name, status in (codes or {}).items():
         if status != 0:
             health.problems.append(
                 f'node {name} exited with status {status} after SIGINT (expected 0)'
                 if status is not None else f'node {name} did not exit after SIGINT (killed)')
-    if health.healthy:
-        shutil.rmtree(state.logdir, ignore_errors=True)
-    else:
-        health.problems.append(f'node logs: {state.logdir}')
+    if not health.healthy and logdir:
+        health.problems.append(f'node logs: {logdir}')
     return trace, health
 
 

@@ -40,14 +40,26 @@ STORAGE_ID = 'mcap'
 CHUNK_SIZE = 256 * 1024
 #: Longest time a received message waits in memory before its chunk goes to the file [s].
 FLUSH_PERIOD = 1.0
-#: Name of the metadata record that holds the run's description.
-RUN_RECORD = 'dynsim_run'
-#: Name of the metadata record written when the run has ended.
-RUN_END_RECORD = 'dynsim_run_end'
 
 
 class BagError(ValueError):
     """A bag that cannot be written or read; the message says why."""
+
+
+def check_new_directory(directory):
+    """
+    Check that a bag can be created at ``directory`` (absent, or an empty directory).
+
+    Raises
+    ------
+    BagError
+        When it exists and is not an empty directory.
+
+    """
+    path = pathlib.Path(directory)
+    if path.exists() and (not path.is_dir() or any(path.iterdir())):
+        raise BagError(f"output '{directory}' already exists and is not an empty "
+                       'directory; choose a new one')
 
 
 def qos_dict(reliability='reliable', durability='volatile', depth=1000, history='keep_last'):
@@ -98,10 +110,7 @@ class BagWriter:
 
     def __init__(self, directory, chunk_size=CHUNK_SIZE, flush_period=FLUSH_PERIOD):
         self.directory = pathlib.Path(directory)
-        if self.directory.exists() and (not self.directory.is_dir()
-                                        or any(self.directory.iterdir())):
-            raise BagError(f"output '{directory}' already exists and is not an empty "
-                           'directory; choose a new one')
+        check_new_directory(directory)
         try:
             self.directory.mkdir(parents=True, exist_ok=True)
         except OSError as err:

@@ -1,0 +1,203 @@
+"""
+A closed-loop run recorded in a bag, read back and judged again.
+
+``loop --record DIR`` writes, besides the messages, two MCAP metadata
+records: :data:`RUN_RECORD` at the start (the scenario's name, judged
+duration, parameters files with their text, every node's parameters as
+applied, the plant's integrator and step size, the clock mode, the seeds,
+the package version and git revision, and the monitor's time origin) and
+:data:`RUN_END_RECORD` at the end (each node's exit status).  That is
+enough to rebuild the scenario on another machine and to rerun it.
+
+:func:`read_run` feeds the recorded messages of the loop's topics, with
+their reception times (``log_time``), to the same record keeper the live
+monitor uses (:class:`dynsim_ros.loop.monitor.LoopRecords`) and judges
+them with the same code (:func:`dynsim_ros.loop.online.judge`), so the
+report from a bag has the live report's numbers.  A bag written by
+``ros2 bag record`` of the same topics has no such records: the scenario
+must then be given, the time origin is the first message, and the nodes'
+exit statuses are unknown.  Needs rclpy (to deserialise the messages).
+"""
+
+import json
+import pathlib
+import tempfile
+import time
+
+from dynsim_ros.loop.scenario import load_scenario, SCENARIO_NAMES, ScenarioError
+from dynsim_ros.recording.bag import read_bag
+from dynsim_ros.recording.runinfo import software
+
+#: Name of the MCAP metadata record that describes the run (written at its start).
+RUN_RECORD = 'dynsim_run'
+#: Name of the MCAP metadata record written when the run has ended.
+RUN_END_RECORD = 'dynsim_run_end'
+#: How the loop's time is kept in a run recorded by ``loop``.
+CLOCK_MODE = 'system'
+
+
+class ReplayError(ValueError):
+    """A bag that cannot be judged (no scenario, no step); the message says why."""
+
+
+def _seeds(scenario):
+    """Return ``{role.seed: value}`` of the nodes that have a seed parameter."""
+    return {f'{role}.seed': values['seed'] for role, values in scenario.params.items()
+            if 'seed' in values}
+
+
+def run_metadata(scenario, origin_ns, logdir=''):
+    """
+    Return the :data:`RUN_RECORD` metadata of a run (``{str: str}``).
+
+    Parameters
+    ----------
+    scenario : dynsim_ros.loop.scenario.Scenario
+        The scenario as loaded (files, parameters, duration).
+    origin_ns : int
+        The monitor's time origin [ns since the epoch].
+    logdir : str, optional
+        Where the nodes' logs go.
+
+    """
+    meta = {
+        'scenario': scenario.name,
+        'duration': repr(float(scenario.duration)),
+        'files': json.dumps([str(p) for p in scenario.files]),
+        'params': json.dumps(scenario.params, default=str, sort_keys=True),
+        'integrator': str(scenario.plant_setting('integrator')),
+        'step_size': repr(float(scenario.step_size)),
+        'clock': CLOCK_MODE,
+        'seeds': json.dumps(_seeds(scenario), sort_keys=True),
+        'origin_ns': str(int(origin_ns)),
+        'logdir': str(logdir),
+        'created': time.strftime('%Y-%m-%dT%H:%M:%S%z'),
+    }
+    for i, path in enumerate(scenario.files):
+        try:
+            meta[f'file.{i}'] = pathlib.Path(path).read_text()
+        except OSError:
+            meta[f'file.{i}'] = ''
+    meta.update(software())
+    return meta
+
+
+def end_metadata(codes):
+    """Return the :data:`RUN_END_RECORD` metadata: each node's exit status (JSON)."""
+    return {'exit_codes': json.dumps(codes, sort_keys=True)}
+
+
+def scenario_from_bag(metadata, given=None, params_files=(), duration=None):
+    """
+    Return the scenario of a recorded run.
+
+    Parameters
+    ----------
+    metadata : dict
+        The bag's metadata records.
+    given : str, optional
+        A scenario name (``tank``, ...) or a scenario file; without it the
+        scenario is rebuilt from the recorded files' text.
+    params_files : sequence of str, optional
+        Extra parameters files (with ``given``).
+    duration : float, optional
+        Judged seconds after the step instead of the recorded (or the file's) one.
+
+    Raises
+    ------
+    ReplayError
+        When there is neither a scenario given nor one recorded.
+    ScenarioError
+        For a scenario that cannot be loaded.
+
+    """
+    run = metadata.get(RUN_RECORD)
+    if given is None:
+        if not run:
+            raise ReplayError('the bag has no run description (it was not recorded by '
+                              "'loop --record'); give the scenario with --scenario NAME|FILE")
+        files = json.loads(run.get('files', '[]'))
+        if duration is None:
+            duration = float(run['duration'])
+        tmp = pathlib.Path(tempfile.mkdtemp(prefix='dynsim_report_'))
+        paths = []
+        for i, original in enumerate(files):
+            path = tmp / f'{i}_{pathlib.Path(original).name}'
+            path.write_text(run.get(f'file.{i}', ''))
+            paths.append(str(path))
+        if not paths:
+            raise ReplayError('the run description names no parameters files')
+        return load_scenario(run['scenario'], paths[1:] + list(params_files), duration,
+                             path=paths[0])
+    if run and duration is None:
+        duration = float(run['duration'])
+    if given in SCENARIO_NAMES:
+        return load_scenario(given, params_files, duration)
+    path = pathlib.Path(given)
+    if not path.is_file():
+        raise ScenarioError(f"--scenario '{given}': neither a scenario name "
+                            f"({', '.join(SCENARIO_NAMES)}) nor a file")
+    name = path.stem[len('scenario_'):] if path.stem.startswith('scenario_') else path.stem
+    return load_scenario(name, params_files, duration, path=str(path))
+
+
+def read_run(path, scenario, messages=None, metadata=None):
+    """
+    Return ``(trace, health)`` of the run recorded in a bag.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The bag directory (or its ``.mcap`` file).
+    scenario : dynsim_ros.loop.scenario.Scenario
+        The run's scenario (:func:`scenario_from_bag`).
+    messages, metadata : optional
+        What :func:`dynsim_ros.recording.bag.read_bag` returned, if already read.
+
+    Raises
+    ------
+    ReplayError
+        When the bag has none of the loop's messages or no step.
+
+    """
+    from dynsim_ros.loop.monitor import LoopRecords
+    from dynsim_ros.loop.online import judge
+    from dynsim_ros.recording.recorder import message_class
+    from rclpy.serialization import deserialize_message
+    if messages is None:
+        messages, metadata, _ = read_bag(path)
+    run = (metadata or {}).get(RUN_RECORD) or {}
+    end = (metadata or {}).get(RUN_END_RECORD)
+    if 'origin_ns' in run:
+        origin = int(run['origin_ns'])
+    elif messages:
+        origin = min(m.log_time for m in messages)
+    else:
+        raise ReplayError(f"the bag '{path}' has no messages")
+    keeper = LoopRecords(scenario, origin)
+    handlers = keeper.handlers()
+    classes = {}
+    used = 0
+    for msg in messages:
+        handler = handlers.get(msg.topic)
+        if handler is None:
+            continue
+        type_name, callback = handler
+        if msg.type_name and msg.type_name != type_name:
+            raise ReplayError(f"topic '{msg.topic}' is recorded as {msg.type_name}; the loop "
+                              f'publishes {type_name} there')
+        cls = classes.get(type_name) or classes.setdefault(type_name, message_class(type_name))
+        callback(deserialize_message(msg.data, cls), {'received_timestamp': msg.log_time})
+        used += 1
+    if not used:
+        raise ReplayError(f"the bag '{path}' has none of the topics of scenario "
+                          f"'{scenario.name}' ({', '.join(sorted(handlers))})")
+    step = scenario.step
+    key = 'disturbance' if step.kind == 'disturbance' else 'setpoint'
+    arrivals = [t for t, v in keeper.records[key]
+                if abs(v - step.final) < abs(v - step.initial)]
+    if not arrivals:
+        raise ReplayError(f'no {step.kind} step to {step.final:g} was recorded on '
+                          f"'{scenario.namespace}/{step.topic}'")
+    codes = json.loads(end['exit_codes']) if end and 'exit_codes' in end else None
+    return judge(scenario, keeper.records, arrivals[0], codes, run.get('logdir') or None)
