@@ -15,7 +15,11 @@ Closed-loop scenarios: configuration, offline runner, online runner, report.
 - :mod:`dynsim_ros.loop.traces`: the recorded signals of a run.
 - :mod:`dynsim_ros.loop.evaluation`: step metrics and requirement verdicts.
 - :mod:`dynsim_ros.loop.report`: the text report.
+- :mod:`dynsim_ros.loop.plots`: figures of a run (matplotlib, no ROS).
+- :mod:`dynsim_ros.loop.replay`: a run recorded in a bag, judged again with the
+  online runner's code (deserialises with rclpy).
 
-Only :mod:`dynsim_ros.loop.online` and :mod:`dynsim_ros.loop.monitor` need ROS;
+Only :mod:`dynsim_ros.loop.online`, :mod:`dynsim_ros.loop.monitor` and
+:mod:`dynsim_ros.loop.replay` need ROS;
 nothing here imports them.
 """

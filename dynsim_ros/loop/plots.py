@@ -194,9 +194,10 @@ def _lateness(diagnostics, t0):
     return np.array(rows).reshape(-1, 3)
 
 
-def _timing_panels(ax_late, ax_hops, trace, evaluation, health):
+def _timing_panels(ax_late, ax_hops, trace, evaluation, health, duration):
     """Draw the plant's lateness over time and each hop's latency."""
     late = _lateness(trace.extra.get('diagnostics') or [], evaluation.step_time)
+    ax_late.axvspan(0.0, duration, color='tab:gray', alpha=0.12, label='judged window')
     if late.size:
         ax_late.plot(late[:, 0], late[:, 2], 'o-', color='tab:red', ms=3, label='max')
         ax_late.plot(late[:, 0], late[:, 1], 's-', color='tab:orange', ms=3, label='p99')
@@ -206,7 +207,7 @@ def _timing_panels(ax_late, ax_hops, trace, evaluation, health):
                      transform=ax_late.transAxes)
     ax_late.set_xlabel('time from the step [s]')
     ax_late.set_ylabel('lateness [ms]')
-    ax_late.set_title('plant frame lateness per diagnostics window')
+    ax_late.set_title("plant frame lateness (each plant diagnostics message's window)")
     data, labels = [], []
     for key, label in HOPS:
         values = (health.latency or {}).get(key) or []
@@ -269,7 +270,7 @@ def plot_run(path, scenario, trace, evaluation, health=None, passive=None):
                   else 'center right', fontsize=8)
         ax.set_xlim(-0.1 * scenario.duration, scenario.duration)
     if online:
-        _timing_panels(axes[2], axes[3], trace, evaluation, health)
+        _timing_panels(axes[2], axes[3], trace, evaluation, health, scenario.duration)
         axes[2].grid(True, alpha=0.3)
         axes[3].grid(True, axis='x', alpha=0.3)
     verdict = 'requirements met' if evaluation.passed else 'requirements NOT met'
