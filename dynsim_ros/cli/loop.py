@@ -35,11 +35,13 @@ Exit status
     3  a run that was not healthy: a node failed to start or exited with an
        error, did not connect, the plant slipped or faulted, or the step
        could not be judged.
-    With several scenarios the status is the largest.  130 after Ctrl-C.
+    With several scenarios the status is the largest.  130 after Ctrl-C or
+    SIGTERM (the nodes are stopped, a recording is finished).
 """
 
 import argparse
 import pathlib
+import signal
 import sys
 
 from dynsim_ros.loop import offline
@@ -179,6 +181,11 @@ def _run_one(name, args, several=False):
     return OK, word, spec
 
 
+def _terminate(signum, frame):
+    """Turn SIGTERM into KeyboardInterrupt."""
+    raise KeyboardInterrupt
+
+
 def main(argv=None):
     """Run the ``loop`` command; return the exit status."""
     p = parser()
@@ -203,6 +210,8 @@ def main(argv=None):
         except BagError as err:
             p.error(f'--record: {err}')
     status, rows = OK, []
+    # SIGTERM ends a run as Ctrl-C does: the nodes are stopped and a recording finished.
+    signal.signal(signal.SIGTERM, _terminate)
     try:
         for name in names:
             code, health, spec = _run_one(name, args, several)

@@ -9,6 +9,7 @@ records (:mod:`dynsim_ros.loop.health`).  What is measured and when a run
 is healthy: ``doc/loop.md``.
 """
 
+import json
 import pathlib
 import shutil
 import tempfile
@@ -88,6 +89,17 @@ class _Run:
         """Return whether a plant diagnostics (arrived by ``before``) shows ``input_name`` fed."""
         return input_fed(self.monitor.records['diagnostics'], input_name, before)
 
+    def record_parameters(self):
+        """Write every node's parameters, as the node applies them, into the bag."""
+        from dynsim_ros.loop.replay import PARAMS_RECORD
+        from dynsim_ros.recording.recorder import fetch_parameters
+        values = {}
+        for proc in self.processes:
+            fqn = self.scenario.fqn(proc.name)
+            got = fetch_parameters(self.monitor, fqn)
+            values[fqn] = json.dumps(got, sort_keys=True) if got is not None else 'unknown'
+        self.writer.add_metadata(PARAMS_RECORD, values)
+
     def stop(self):
         """Stop every node (last started first), the monitor and a recording; return exit codes."""
         codes = {}
@@ -152,6 +164,8 @@ def run(scenario, log=None, writer=None):
             log(f'starting {launch.executable} as {scenario.fqn(launch.name)}')
             state.start(launch)
         source_started = state.monitor.now()
+        if writer is not None:
+            state.record_parameters()
         log(f'all nodes connected; waiting for the {step.kind} step '
             f'({step.initial:g} -> {step.final:g}) at {step.time:g} s of the profile')
         key = 'disturbance' if step.kind == 'disturbance' else 'setpoint'

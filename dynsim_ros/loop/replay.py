@@ -1,12 +1,14 @@
 """
 A closed-loop run recorded in a bag, read back and judged again.
 
-``loop --record DIR`` writes, besides the messages, two MCAP metadata
+``loop --record DIR`` writes, besides the messages, three MCAP metadata
 records: :data:`RUN_RECORD` at the start (the scenario's name, judged
-duration, parameters files with their text, every node's parameters as
-applied, the plant's integrator and step size, the clock mode, the seeds,
-the package version and git revision, and the monitor's time origin) and
-:data:`RUN_END_RECORD` at the end (each node's exit status).  That is
+duration, parameters files with their text, each node's parameters from
+the files, the plant's integrator and step size, the clock mode, the seeds,
+the package version and git revision, and the monitor's time origin),
+:data:`PARAMS_RECORD` once the nodes are connected (every parameter of each
+node as the node applies it, defaults included, asked over its parameter
+services) and :data:`RUN_END_RECORD` at the end (each node's exit status).  That is
 enough to rebuild the scenario on another machine and to rerun it.
 
 :func:`read_run` feeds the recorded messages of the loop's topics, with
@@ -30,6 +32,9 @@ from dynsim_ros.recording.runinfo import software
 
 #: Name of the MCAP metadata record that describes the run (written at its start).
 RUN_RECORD = 'dynsim_run'
+#: Name of the MCAP metadata record of every node's parameters as it applies them
+#: (asked over its parameter services once the loop is connected; JSON by node).
+PARAMS_RECORD = 'dynsim_node_parameters'
 #: Name of the MCAP metadata record written when the run has ended.
 RUN_END_RECORD = 'dynsim_run_end'
 #: How the loop's time is kept in a run recorded by ``loop``.

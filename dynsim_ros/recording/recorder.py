@@ -37,6 +37,40 @@ DEPTH = 1000
 CLOCK_TOPIC = '/clock'
 
 
+def fetch_parameters(node, fqn, timeout=2.0):
+    """
+    Return ``{name: value}`` of every parameter of the node ``fqn``, as it applies them.
+
+    Asks the node's ``list_parameters`` and ``get_parameters`` services from
+    ``node`` (whose executor must be spinning in another thread).  Returns
+    None when the node does not answer within ``timeout`` seconds per call.
+    """
+    from rcl_interfaces.srv import GetParameters, ListParameters
+    from rclpy.parameter import parameter_value_to_python
+
+    def call(srv, name, request):
+        """Call one service and wait for its answer, or return None."""
+        client = node.create_client(srv, f'{fqn}/{name}')
+        try:
+            if not client.wait_for_service(timeout_sec=timeout):
+                return None
+            future = client.call_async(request)
+            deadline = time.monotonic() + timeout
+            while not future.done() and time.monotonic() < deadline:
+                time.sleep(0.005)
+            return future.result() if future.done() else None
+        finally:
+            node.destroy_client(client)
+    listed = call(ListParameters, 'list_parameters', ListParameters.Request())
+    if listed is None:
+        return None
+    names = sorted(listed.result.names)
+    got = call(GetParameters, 'get_parameters', GetParameters.Request(names=names))
+    if got is None:
+        return None
+    return {name: parameter_value_to_python(value) for name, value in zip(names, got.values)}
+
+
 def message_class(type_name):
     """
     Return the Python class of ``pkg/msg/Name``.
