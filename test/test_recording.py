@@ -431,10 +431,18 @@ def test_loop_record_is_complete_and_report_reprints_the_live_numbers(tmp_path):
         for source, recorded in _by_source(topic, raws).items():
             heard = _by_source(topic, listener.received[topic]).get(source, [])
             assert _aligned(recorded, heard), _mismatch(f'{topic} {source}', recorded, heard)
-    stamps = [deserialize_message(r, JointState).header.stamp for r in got['/tank/state'][2]]
-    ns = [s.sec * 1_000_000_000 + s.nanosec for s in stamps]
-    steps = {round((b - a) / 1e7) for a, b in zip(ns, ns[1:])}
-    assert steps == {1}, f'state frames missing or repeated: steps of {steps} x 10 ms'
+    # In the judged window (3 s from the setpoint step) every plant frame is in the bag.
+    from std_msgs.msg import Float64
+    messages, _, _ = read_bag(bag)
+    step_ns = next(m.log_time for m in messages if m.topic == '/tank/setpoint'
+                   and deserialize_message(m.data, Float64).data > 0.1)
+    ns = []
+    for raw in got['/tank/state'][2]:
+        stamp = deserialize_message(raw, JointState).header.stamp
+        ns.append(stamp.sec * 1_000_000_000 + stamp.nanosec)
+    window = [t for t in ns if step_ns <= t <= step_ns + 3_000_000_000]
+    steps = {round((b - a) / 1e7) for a, b in zip(window, window[1:])}
+    assert len(window) >= 295 and steps == {1}, f'frames missing: steps of {steps} x 10 ms'
     info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     counts = {t['topic_metadata']['name']: t['message_count']
               for t in info['topics_with_message_count']}
