@@ -482,3 +482,22 @@ def _rewrite_with_rosbags(source, target):
                                                                typestore=store)
             writer.write(connections[msg.topic], msg.log_time, msg.data)
     assert pathlib.Path(target, 'metadata.yaml').is_file()
+
+
+def test_report_errors_are_one_line_and_status_2(tmp_path):
+    """No bag there, a bag without a run description and no --scenario, a bad --plot."""
+    plain = tmp_path / 'plain'
+    writer = BagWriter(plain)
+    writer.add_topic('/tank/setpoint', FLOAT64)
+    writer.write('/tank/setpoint', _float64_cdr(0.0), 1000)
+    writer.close()
+    cases = [([str(tmp_path / 'none')], 'no bag at'),
+             ([str(plain)], 'give the scenario with --scenario'),
+             ([str(plain), '--plot', 'x.gif'], 'the extension must be one of'),
+             ([str(plain), '--scenario', 'nosuch'], 'neither a scenario name')]
+    for argv, text in cases:
+        res = subprocess.run([installed('report'), *argv], capture_output=True, text=True,
+                             timeout=60)
+        lines = res.stderr.strip().splitlines()
+        assert res.returncode == 2 and len(lines) == 1 and text in lines[0], res.stderr
+        assert lines[0].startswith('report: error:')

@@ -124,16 +124,19 @@ def scenario_from_bag(metadata, given=None, params_files=(), duration=None):
         files = json.loads(run.get('files', '[]'))
         if duration is None:
             duration = float(run['duration'])
-        tmp = pathlib.Path(tempfile.mkdtemp(prefix='dynsim_report_'))
-        paths = []
-        for i, original in enumerate(files):
-            path = tmp / f'{i}_{pathlib.Path(original).name}'
-            path.write_text(run.get(f'file.{i}', ''))
-            paths.append(str(path))
-        if not paths:
+        if not files:
             raise ReplayError('the run description names no parameters files')
-        return load_scenario(run['scenario'], paths[1:] + list(params_files), duration,
-                             path=paths[0])
+        # The files as they were at the run, rebuilt in a scratch directory for the loader.
+        with tempfile.TemporaryDirectory(prefix='dynsim_report_') as tmp:
+            paths = []
+            for i, original in enumerate(files):
+                path = pathlib.Path(tmp) / f'{i}_{pathlib.Path(original).name}'
+                path.write_text(run.get(f'file.{i}', ''))
+                paths.append(str(path))
+            scenario = load_scenario(run['scenario'], paths[1:] + list(params_files),
+                                     duration, path=paths[0])
+        scenario.files = tuple(files)
+        return scenario
     if run and duration is None:
         duration = float(run['duration'])
     if given in SCENARIO_NAMES:

@@ -30,7 +30,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 
 #: How often the ROS graph is searched for new topics [s].
-DISCOVERY_PERIOD = 0.1
+DISCOVERY_PERIOD = 0.2
 #: Subscription queue depth.
 DEPTH = 1000
 #: The simulated-time topic, recorded whenever it exists.
