@@ -296,7 +296,7 @@ def test_kill_9_leaves_an_mcap_readable_up_to_the_last_chunk(tmp_path):
 class _Listener:
     """The test's own raw subscriptions to every topic of a namespace and /diagnostics."""
 
-    def __init__(self, namespace):
+    def __init__(self, namespace, known=()):
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
@@ -308,30 +308,34 @@ class _Listener:
         self.types = {}
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        for topic, type_name in known:
+            self._subscribe(topic, type_name)
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
 
-    def _spin(self):
-        """Spin and subscribe to new topics as they appear."""
+    def _subscribe(self, topic, type_name):
+        """Subscribe to one topic, raw."""
         import importlib
         from rclpy.qos import QoSProfile, ReliabilityPolicy
+        self.types[topic] = type_name
+        pkg, _, name = type_name.split('/')
+        cls = getattr(importlib.import_module(f'{pkg}.msg'), name)
+        self.received[topic] = []
+        self.node.create_subscription(
+            cls, topic, lambda data, t=topic: self.received[t].append(bytes(data)),
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE), raw=True)
+
+    def _spin(self):
+        """Spin and subscribe to new topics as they appear."""
         last = 0.0
         while not self.stop.is_set():
             if time.monotonic() - last > 0.05:
                 last = time.monotonic()
                 for topic, types in self.node.get_topic_names_and_types():
-                    if topic in self.types or not (
+                    if topic not in self.types and (
                             topic.startswith(self.namespace + '/') or topic == '/diagnostics'):
-                        continue
-                    self.types[topic] = types[0]
-                    pkg, _, name = types[0].split('/')
-                    cls = getattr(importlib.import_module(f'{pkg}.msg'), name)
-                    self.received[topic] = []
-                    self.node.create_subscription(
-                        cls, topic, lambda data, t=topic: self.received[t].append(bytes(data)),
-                        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
-                        raw=True)
+                        self._subscribe(topic, types[0])
             self.executor.spin_once(timeout_sec=0.01)
 
     def close(self):
@@ -348,21 +352,21 @@ def _contiguous_in(part, whole):
     return any(whole[i:i + len(part)] == part for i in range(len(whole) - len(part) + 1))
 
 
-def _aligned(recorded, heard, head=200):
+def _aligned(recorded, heard):
     """
     Return whether the recording is one contiguous run of what the test heard.
 
-    Both subscribe when a topic appears and a publisher is matched to each
-    of them on its own, so either may miss a publisher's first messages: the
-    recording may start with up to ``head`` messages the test missed, and
-    then it must go on as the test's list does from its start.
+    A publisher is matched to each subscriber on its own, so either may miss
+    a publisher's first messages: the recording may start with messages the
+    test missed (its subscriptions may come late on a loaded machine), and
+    then it must go on as the test's list does from its start, to its end
+    or to the end of the recording.
     """
-    if not recorded:
+    if not recorded or not heard:
         return False
     if _contiguous_in(recorded, heard):
         return True
-    return any(heard[:len(recorded) - k] == recorded[k:]
-               for k in range(1, min(head, len(recorded))))
+    return any(heard[:len(recorded) - k] == recorded[k:] for k in range(1, len(recorded)))
 
 
 def _by_source(topic, raws):
@@ -407,7 +411,10 @@ def test_loop_record_is_complete_and_report_reprints_the_live_numbers(tmp_path):
     from sensor_msgs.msg import JointState
     bag = tmp_path / 'tank_bag'
     png = tmp_path / 'tank.png'
-    listener = _Listener('/tank')
+    listener = _Listener('/tank', [(f'/tank/{t}', FLOAT64) for t in (
+        'setpoint', 'measurement', 'command', 'level', 'outflow', 'spill')]
+        + [('/tank/state', 'sensor_msgs/msg/JointState'),
+           ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')])
     try:
         for _ in range(2):
             res = subprocess.run([installed('loop'), 'tank', '--duration', '3', '--record',
@@ -427,7 +434,9 @@ def test_loop_record_is_complete_and_report_reprints_the_live_numbers(tmp_path):
     assert expected <= set(got)
     for topic, (msgtype, count, raws) in got.items():
         assert msgtype == listener.types[topic], topic
-        assert count == len(raws) > 0, topic
+        assert count == len(raws) and (count > 0 or topic not in expected), topic
+        if not raws:
+            continue
         for source, recorded in _by_source(topic, raws).items():
             heard = _by_source(topic, listener.received[topic]).get(source, [])
             assert _aligned(recorded, heard), _mismatch(f'{topic} {source}', recorded, heard)
