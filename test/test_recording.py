@@ -213,23 +213,30 @@ class _Publisher:
         self.node = rclpy.create_node('rec_test_pub', namespace='/rec_test',
                                       context=self.context)
         self.pub = self.node.create_publisher(Float64, 'x', 100)
+        from rosgraph_msgs.msg import Clock
+        self.clock_pub = self.node.create_publisher(Clock, '/clock', 10)
+        self.clock_msg = Clock
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.sent = []
         self.msg = Float64
 
     def wait_for_subscriber(self, timeout=20.0):
-        """Wait until the recorder's subscription is matched."""
+        """Wait until the recorder's subscriptions are matched."""
         deadline = time.monotonic() + timeout
-        while self.pub.get_subscription_count() < 1:
+        while self.pub.get_subscription_count() < 1 or self.clock_pub.get_subscription_count() < 1:
             assert time.monotonic() < deadline, 'the recorder did not subscribe'
             self.executor.spin_once(timeout_sec=0.05)
 
     def publish(self, n, period=0.01):
-        """Publish ``n`` messages."""
+        """Publish ``n`` messages, and a /clock message with every tenth."""
         for _ in range(n):
             value = float(len(self.sent))
             self.pub.publish(self.msg(data=value))
+            if len(self.sent) % 10 == 0:
+                clock = self.clock_msg()
+                clock.clock.sec = len(self.sent)
+                self.clock_pub.publish(clock)
             self.sent.append(value)
             time.sleep(period)
 
@@ -242,8 +249,9 @@ class _Publisher:
 
 
 @pytest.mark.ros
-def test_sigterm_to_record_leaves_a_complete_bag(tmp_path):
-    """Every message the test published after the match is in the bag, readable by rosbags."""
+@pytest.mark.parametrize('stop', [signal.SIGTERM, signal.SIGINT])
+def test_sigterm_to_record_leaves_a_complete_bag(tmp_path, stop):
+    """Every message published after the match is in the bag, /clock too; rosbags reads it."""
     from rclpy.serialization import deserialize_message
     from std_msgs.msg import Float64
     bag = tmp_path / 'bag'
@@ -254,7 +262,7 @@ def test_sigterm_to_record_leaves_a_complete_bag(tmp_path):
         pub.wait_for_subscriber()
         pub.publish(60)
         time.sleep(0.5)
-        proc.send_signal(signal.SIGTERM)
+        proc.send_signal(stop)
         _, err = proc.communicate(timeout=20)
     finally:
         if proc.poll() is None:
@@ -265,8 +273,11 @@ def test_sigterm_to_record_leaves_a_complete_bag(tmp_path):
     msgtype, count, raws = got['/rec_test/x']
     assert msgtype == FLOAT64 and count == len(pub.sent) == 60
     assert [deserialize_message(r, Float64).data for r in raws] == pub.sent
+    assert got['/clock'][:2] == ('rosgraph_msgs/msg/Clock', 6)
     info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-    assert info['topics_with_message_count'][0]['message_count'] == 60
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in info['topics_with_message_count']}
+    assert counts == {'/rec_test/x': 60, '/clock': 6} and info['message_count'] == 66
 
 
 @pytest.mark.ros
@@ -286,8 +297,18 @@ def test_kill_9_leaves_an_mcap_readable_up_to_the_last_chunk(tmp_path):
         if proc.poll() is None:
             proc.kill()
         pub.close()
-    messages = _stream_messages(bag / 'bag_0.mcap')
-    assert len(messages) == 40
+    from mcap.records import Channel
+    from mcap.stream_reader import StreamReader
+    with open(bag / 'bag_0.mcap', 'rb') as stream:
+        channels = {}
+        try:
+            for record in StreamReader(stream).records:
+                if isinstance(record, Channel):
+                    channels[record.id] = record.topic
+        except Exception:   # noqa: B902 - the file breaks off
+            pass
+    messages = [m for m in _stream_messages(bag / 'bag_0.mcap')
+                if channels[m.channel_id] == '/rec_test/x']
     from rclpy.serialization import deserialize_message
     from std_msgs.msg import Float64
     assert [deserialize_message(m.data, Float64).data for m in messages] == pub.sent
