@@ -531,3 +531,16 @@ def test_report_errors_are_one_line_and_status_2(tmp_path):
         lines = res.stderr.strip().splitlines()
         assert res.returncode == 2 and len(lines) == 1 and text in lines[0], res.stderr
         assert lines[0].startswith('report: error:')
+
+
+def test_crossing_times_mark_the_reported_rise_time():
+    """The plot's 10 % and 90 % marks are where step_info measures its rise time."""
+    import numpy as np
+    from dynsim_ros.metrics import crossing_time, step_info
+    t = np.linspace(1.0, 3.0, 201)
+    y = 2.0 * (1.0 - np.exp(-(t - 1.0) / 0.3))
+    t10 = crossing_time(t, y, 0.0, 2.0, 0.1)
+    t90 = crossing_time(t, y, 0.0, 2.0, 0.9)
+    assert t10 == pytest.approx(0.3 * np.log(1 / 0.9), abs=1e-4)
+    assert t90 == pytest.approx(0.3 * np.log(10.0), abs=1e-3)
+    assert t90 - t10 == pytest.approx(step_info(t, y, 0.0, 2.0)['rise_time'], abs=1e-12)
