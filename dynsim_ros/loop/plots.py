@@ -239,7 +239,7 @@ def plot_run(path, scenario, trace, evaluation, health=None, passive=None):
         The run's signals.
     evaluation : dynsim_ros.loop.evaluation.Evaluation
         Its metrics and verdicts.
-    health : dynsim_ros.loop.online.Health, optional
+    health : dynsim_ros.loop.health.Health, optional
         An online run's health: adds the timing panels.
     passive : dynsim_ros.loop.traces.Trace, optional
         The passive (controller off) run of a disturbance scenario.
