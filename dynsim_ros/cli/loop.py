@@ -19,13 +19,10 @@ without ROS, as fast as it can (:mod:`dynsim_ros.loop.offline`).  Manual:
 keyed ``/<scenario>/<node>`` or ``/**/<node>`` (and ``dynsim_loop`` for the
 runner's settings), e.g. to retune the controller.
 
-``--record DIR`` (online runs) records every topic of the scenario's
-namespace, ``/diagnostics`` and ``/clock`` (when it exists) into a rosbag2
-bag in MCAP storage at DIR, with the run's description as MCAP metadata
-(:mod:`dynsim_ros.loop.replay`); ``report DIR`` judges it again.
-``--plot FILE`` draws the run (:mod:`dynsim_ros.loop.plots`; ``.png``,
-``.svg`` or ``.pdf``).  With several scenarios each gets its own:
-``DIR/<scenario>`` and ``FILE`` with ``_<scenario>`` before the extension.
+``--record DIR`` (online) records the run into a rosbag2 MCAP bag that
+``report DIR`` judges again; ``--plot FILE`` draws it.  With several
+scenarios: ``DIR/<scenario>`` and ``FILE_<scenario>.EXT``.  Manual:
+``doc/recording.md``.
 
 Exit status
     0  every run healthy (requirements are printed PASS/FAIL; a FAIL alone

@@ -5,13 +5,8 @@ Usage::
 
     record -o DIR [--namespace NS] [TOPIC ...]
 
-Records the TOPICs (relative ones within NS), or with ``--namespace`` and
-no TOPIC every topic under NS, or with neither every topic; ``/clock`` is
-recorded whenever it exists.  Topics that appear later are picked up.
-SIGINT (Ctrl-C) or SIGTERM ends the recording: the bag is finished (MCAP
-summary, ``metadata.yaml``) and the exit status is 0.  A bad argument (an
-existing non-empty DIR, a malformed name) is one ``record: error:`` line
-and exit status 2.  See :mod:`dynsim_ros.recording`.
+SIGINT or SIGTERM finishes the bag (exit 0); a bad argument is one
+``record: error:`` line and exit status 2.  Manual: ``doc/recording.md``.
 """
 
 import signal

@@ -6,20 +6,9 @@ Usage::
     report DIR [--scenario NAME|FILE] [--params-file FILE] [--duration SECONDS]
            [--plot FILE] [--strict]
 
-DIR is a bag recorded by ``loop --record`` (or by ``ros2 bag record`` of
-the same topics: the scenario's namespace and ``/diagnostics``).  The report
-is recomputed from the recorded messages and their reception times with the
-code of the live run (:mod:`dynsim_ros.loop.replay`): the metrics, the
-verdicts and the real-time health the recording allows (the nodes' exit
-statuses only when ``loop`` recorded them).  Without ``--scenario`` the
-scenario is rebuilt from the run description in the bag; ``--scenario``
-names a shipped scenario or a scenario file (its name, the namespace, is
-the file name without ``scenario_`` and ``.yaml``), with ``--params-file``
-and ``--duration`` as for ``loop``.  ``--plot`` draws the run.
-
-Exit status: as ``loop``: 0 healthy, 1 a requirement failed (``--strict``),
+Exit status as ``loop``: 0 healthy, 1 a requirement failed (``--strict``),
 2 a bad argument or a bag that cannot be read, 3 a run that was not healthy
-or cannot be judged.
+or cannot be judged.  Manual: ``doc/recording.md``.
 """
 
 import sys

@@ -1,17 +1,11 @@
 """
 Figures of a run, drawn with matplotlib's non-interactive backends (ROS-free).
 
-:func:`plot_run` draws a closed-loop run: for a setpoint scenario the
-controlled output against the setpoint, with the settling band, the 10 %
-and 90 % crossings (rise time), the peak (overshoot), the settling time and
-the requirement limits, and below it the command with its limits; for a
-disturbance scenario the controlled and the passive response and the
-command; for an online run a timing panel (the plant's lateness per
-diagnostics window, and each hop's latency).  :func:`plot_open_loop` draws
-an open-loop run (``simulate``): every state and output against time, one
-axis per unit.  Times are seconds from the step (closed loop) or from the
-start (open loop).  The format follows the file name: ``.png``, ``.svg`` or
-``.pdf``.
+:func:`plot_run` draws a closed-loop run (response with its marks and
+requirement limits, command, and for an online run the timing panels);
+:func:`plot_open_loop` an open-loop run, one axis per unit.  The extension
+gives the format (``.png``, ``.svg``, ``.pdf``).  What is drawn:
+``doc/recording.md``.
 """
 
 import math

@@ -1,24 +1,12 @@
 """
 A closed-loop run recorded in a bag, read back and judged again.
 
-``loop --record DIR`` writes, besides the messages, three MCAP metadata
-records: :data:`RUN_RECORD` at the start (the scenario's name, judged
-duration, parameters files with their text, each node's parameters from
-the files, the plant's integrator and step size, the clock mode, the seeds,
-the package version and git revision, and the monitor's time origin),
-:data:`PARAMS_RECORD` once the nodes are connected (every parameter of each
-node as the node applies it, defaults included, asked over its parameter
-services) and :data:`RUN_END_RECORD` at the end (each node's exit status).  That is
-enough to rebuild the scenario on another machine and to rerun it.
-
-:func:`read_run` feeds the recorded messages of the loop's topics, with
-their reception times (``log_time``), to the same record keeper the live
-monitor uses (:class:`dynsim_ros.loop.monitor.LoopRecords`) and judges
-them with the same code (:func:`dynsim_ros.loop.online.judge`), so the
-report from a bag has the live report's numbers.  A bag written by
-``ros2 bag record`` of the same topics has no such records: the scenario
-must then be given, the time origin is the first message, and the nodes'
-exit statuses are unknown.  Needs rclpy (to deserialise the messages).
+:func:`run_metadata`, :func:`end_metadata` and :data:`PARAMS_RECORD` are
+the run description ``loop --record`` writes as MCAP metadata records;
+:func:`scenario_from_bag` rebuilds the scenario from it (or loads a given
+one); :func:`read_run` feeds the recorded messages to the monitor's record
+keeping and judges them with the online runner's code.  Needs rclpy (to
+deserialise).  Manual: ``doc/recording.md``.
 """
 
 import json

@@ -1,21 +1,11 @@
 """
-rosbag2 bags in MCAP storage: write one, read one back.
+rosbag2 bags in MCAP storage: write one, read one back (ROS-free).
 
-A bag is a directory with ``metadata.yaml`` (the rosbag2 bag information,
-format version 9 as ROS 2 Jazzy writes it) and one file ``<dir>_0.mcap``
-with the ``ros2`` profile: one ``ros2msg`` schema per message type (see
-:mod:`dynsim_ros.recording.msgdefs`), one ``cdr`` channel per topic whose
-metadata carry ``offered_qos_profiles`` and ``topic_type_hash``, and the
-messages with ``log_time`` the reception time and ``publish_time`` the
-publisher's send time (nanoseconds since the epoch, as rosbag2 records
-them).  Run metadata go in MCAP metadata records.
-
-Crash safety: messages are written in zstd-compressed chunks; a chunk is
-closed and flushed to the file at least every ``flush_period`` seconds (and
-when it reaches ``chunk_size`` bytes), and ``metadata.yaml`` is rewritten
-then with the counts so far.  A process killed between flushes leaves an
-``.mcap`` without its summary, readable up to the last flushed chunk
-(:func:`read_messages` does that, as ``mcap recover`` does).  ROS-free.
+:class:`BagWriter` writes a bag directory (``metadata.yaml`` version 9 and
+one ``.mcap`` file, as ``ros2 bag record -s mcap`` does) from serialised
+messages, in chunks flushed at least every :data:`FLUSH_PERIOD`;
+:func:`read_bag` reads one back, a truncated file up to its last chunk.
+Manual: ``doc/recording.md``.
 """
 
 from dataclasses import dataclass

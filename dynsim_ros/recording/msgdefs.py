@@ -1,12 +1,11 @@
 """
-ROS 2 message definitions for ``ros2msg`` schemas, from the ament index.
+ROS 2 message definitions for ``ros2msg`` schemas, from the ament index (ROS-free).
 
-A ``ros2msg`` schema is the ``.msg`` text of the recorded type followed, for
-every message type it uses (recursively, each once), by a separator line of
-80 ``=``, a line ``MSG: <pkg>/<Type>`` and that type's ``.msg`` text; this
-is how ``ros2 bag record`` fills the schemas of an MCAP bag.  The files are
-looked up as ``share/<pkg>/msg/<Type>.msg`` under each prefix of
-``$AMENT_PREFIX_PATH``.  ROS-free.
+:func:`message_definition` gives a type's ``.msg`` text followed, for each
+nested type once, by a line of 80 ``=``, ``MSG: <pkg>/<Type>`` and its text,
+as ``ros2 bag record`` fills MCAP schemas; the files are read from
+``share/<pkg>/msg/`` under ``$AMENT_PREFIX_PATH``.  :func:`type_hash` gives
+the ``RIHS01_`` hash from the type's ``.json`` description.
 """
 
 import json

@@ -1,24 +1,12 @@
 """
 The recorder: an rclpy node that writes the topics it hears to a bag.
 
-It subscribes with ``raw=True``, so what goes into the bag is exactly the
-CDR bytes the publisher's rclpy serialised, with the reception time
-(``received_timestamp``, the system clock) as ``log_time`` and the send time
-(``source_timestamp``) as ``publish_time``, as ``ros2 bag record`` does.
-
-Which topics
-    The topics named (fully qualified, or relative to ``namespace``), every
-    topic under ``namespace`` when one is given, every topic (hidden ones
-    excepted) when neither is, and ``/clock`` whenever it exists.  Topics
-    are discovered in the ROS graph every :data:`DISCOVERY_PERIOD` seconds,
-    so nodes may start after the recorder.  The subscription's QoS matches
-    the publishers: reliable unless one offers best effort, transient local
-    when all of them do; depth :data:`DEPTH`.
-
-Listeners
-    :meth:`Recorder.listen` hands each message of a topic, deserialised,
-    with its message info, to a callback: an in-process monitor then sees
-    exactly the messages and reception times that are recorded.
+It subscribes with ``raw=True`` (the bytes as the publisher serialised
+them), writes the reception time as ``log_time`` and the send time as
+``publish_time``, finds its topics in the ROS graph as they appear
+(:meth:`Recorder.wants` says which), and hands messages to listeners
+(:meth:`Recorder.listen`), so an in-process monitor sees exactly what is
+recorded.  Manual: ``doc/recording.md``.
 """
 
 import importlib
