@@ -36,11 +36,11 @@ Exit status
     SIGTERM (the nodes are stopped, a recording is finished).
 """
 
-import argparse
 import pathlib
 import signal
 import sys
 
+from dynsim_ros.cli.common import OneLineParser
 from dynsim_ros.loop import offline
 from dynsim_ros.loop.evaluation import evaluate, EvaluationError
 from dynsim_ros.loop.report import format_report, format_summary
@@ -52,7 +52,7 @@ OK, SPEC_FAILED, CONFIG_ERROR, UNHEALTHY, INTERRUPTED = 0, 1, 2, 3, 130
 
 def parser():
     """Return the command-line parser."""
-    p = argparse.ArgumentParser(
+    p = OneLineParser(
         prog='loop', description='Run closed-loop scenarios (plant, sensor, controller) in '
         'real time over ROS 2 topics, or offline, and report step metrics, requirement '
         'verdicts and real-time health.',
