@@ -544,3 +544,19 @@ def test_crossing_times_mark_the_reported_rise_time():
     assert t10 == pytest.approx(0.3 * np.log(1 / 0.9), abs=1e-4)
     assert t90 == pytest.approx(0.3 * np.log(10.0), abs=1e-3)
     assert t90 - t10 == pytest.approx(step_info(t, y, 0.0, 2.0)['rise_time'], abs=1e-12)
+
+
+def test_loop_record_and_plot_arguments_are_checked_before_running(tmp_path):
+    """An existing bag, --record with --offline, an unknown plot format: one line, status 2."""
+    (tmp_path / 'full').mkdir()
+    (tmp_path / 'full' / 'f').write_text('')
+    cases = [(['tank', '--record', str(tmp_path / 'full')], 'already exists'),
+             (['tank', '--offline', '--record', str(tmp_path / 'new')], 'drop --offline'),
+             (['tank', '--offline', '--plot', str(tmp_path / 'x.gif')], '.png, .svg, .pdf')]
+    for argv, text in cases:
+        res = subprocess.run([installed('loop'), *argv], capture_output=True, text=True,
+                             timeout=60)
+        lines = res.stderr.strip().splitlines()
+        assert res.returncode == 2 and len(lines) == 1 and text in lines[0], res.stderr
+        assert 'starting' not in res.stdout
+    assert not (tmp_path / 'new').exists()
