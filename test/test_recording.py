@@ -426,28 +426,29 @@ def test_loop_record_is_complete_and_report_reprints_the_live_numbers(tmp_path):
     The test listens to the same topics itself, from before the loop starts
     to after it ends: each recorded topic must be one contiguous run of what
     the test received (nothing lost, nothing reordered, the same bytes),
-    with the same type; the plant's state frames in the bag have no gaps.
+    with the same type; no plant frame of the judged window is missing.
     """
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
-    bag = tmp_path / 'tank_bag'
     png = tmp_path / 'tank.png'
-    listener = _Listener('/tank', [(f'/tank/{t}', FLOAT64) for t in (
-        'setpoint', 'measurement', 'command', 'level', 'outflow', 'spill')]
-        + [('/tank/state', 'sensor_msgs/msg/JointState'),
-           ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')])
-    try:
-        for _ in range(2):
+    known = [(f'/tank/{t}', FLOAT64) for t in (
+        'setpoint', 'measurement', 'command', 'level', 'outflow', 'spill')] + [
+        ('/tank/state', 'sensor_msgs/msg/JointState'),
+        ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')]
+    for attempt in range(2):
+        # A run disturbed by the machine's load (status 3) is run once more, in a new
+        # bag, heard by a new listener.
+        bag = tmp_path / f'tank_bag{attempt}'
+        listener = _Listener('/tank', known)
+        try:
             res = subprocess.run([installed('loop'), 'tank', '--duration', '3', '--record',
                                   str(bag), '--plot', str(png)],
                                  capture_output=True, text=True, timeout=180)
-            if res.returncode != 3:
-                break
-            # A run disturbed by the machine's load: once more, in a new bag.
-            bag = tmp_path / 'tank_bag2'
-        time.sleep(0.5)
-    finally:
-        listener.close()
+            time.sleep(0.5)
+        finally:
+            listener.close()
+        if res.returncode != 3:
+            break
     assert res.returncode == 0, res.stdout + res.stderr
     got = _rosbags_read(bag)
     expected = {'/tank/setpoint', '/tank/measurement', '/tank/command', '/tank/level',
