@@ -13,7 +13,8 @@ integrator.  A bad argument exits with status 2 and one ``advise: error:`` line.
 import math
 import sys
 
-from dynsim_ros.cli.simulate import one_line, OneLineParser, resolve_values
+from dynsim_ros.cli.common import one_line, OneLineParser
+from dynsim_ros.cli.simulate import resolve_values
 from dynsim_ros.models import MODELS
 from dynsim_ros.numerics.advice import advise, INPUT_BANDWIDTH, TARGET_ERROR
 from dynsim_ros.numerics.integrators.root_error import one_of_each_pair
