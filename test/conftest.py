@@ -43,3 +43,10 @@ def installed(name):
 def share(*parts):
     """Return a path under the installed share/dynsim_ros directory."""
     return str(INSTALL.joinpath('share', 'dynsim_ros', *parts))
+
+
+@pytest.fixture(scope='session')
+def fmus(tmp_path_factory):
+    """Return ``{variant: path}`` of the test FMUs, built once per session (test/fmu_build.py)."""
+    from fmu_build import build_all
+    return build_all(tmp_path_factory.mktemp('fmus'))
