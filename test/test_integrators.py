@@ -166,7 +166,7 @@ def test_zoh_order_is_exact():
 
 def test_names_and_registry_error():
     """The registry holds exactly the product's names; a wrong name lists them."""
-    assert tuple(INTEGRATORS) == NAMES
+    assert tuple(INTEGRATORS) == NAMES + ('fmu_cosimulation',)
     with pytest.raises(ValueError) as err:
         make_integrator('rk5')
     assert "'rk5'" in str(err.value)

@@ -52,10 +52,34 @@ class Model:
     input_ranges = {}
     #: SI unit of each state, input and output, by name; default none (see :meth:`unit`).
     units = {}
+    #: Whether the model steps itself (``do_step(t, h, u)``, a Co-Simulation
+    #: FMU): only the integrator ``fmu_cosimulation`` runs it.
+    cosimulation = False
+    #: Model time [s] at which the plant stops advancing; None: never.
+    stop_time = None
 
     def __init__(self, **values):
+        self.parameters = self.parameter_specs(values)
         self.params = validate_all(self.parameters, values)
         self.configure()
+
+    @classmethod
+    def parameter_specs(cls, values=None):
+        """
+        Return the parameter specifications of a model built from ``values``.
+
+        Most models have the fixed ``parameters``; a model whose parameters
+        depend on some values (``fmu``: on ``fmu_path``) overrides this, and
+        a model's ``parameters`` are then its own.  Settings code asks this,
+        not ``parameters``, what a plant's parameters are.
+
+        Raises
+        ------
+        dynsim_ros.settings.params.ParameterError
+            When the values that decide the parameters are not allowed.
+
+        """
+        return tuple(cls.parameters)
 
     def configure(self):
         """Derive internal quantities from ``self.params``; may raise ParameterError."""

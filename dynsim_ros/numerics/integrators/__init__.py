@@ -8,13 +8,15 @@ The step-size stability check is :mod:`dynsim_ros.numerics.integrators.stability
 
 from dynsim_ros.numerics.integrators.adams_bashforth import AB2, AB3, AB4
 from dynsim_ros.numerics.integrators.base import Integrator, IntegratorError
+from dynsim_ros.numerics.integrators.cosimulation import FMUCoSimulation
 from dynsim_ros.numerics.integrators.rtam import RTAM2
 from dynsim_ros.numerics.integrators.runge_kutta import (
     Euler, Heun, KuttaRK3, Midpoint, RealTimeRK3, RK4)
 from dynsim_ros.numerics.integrators.zoh import ZeroOrderHold
 
 INTEGRATORS = {cls.name: cls for cls in (
-    Euler, Midpoint, Heun, RealTimeRK3, KuttaRK3, RK4, AB2, AB3, AB4, RTAM2, ZeroOrderHold)}
+    Euler, Midpoint, Heun, RealTimeRK3, KuttaRK3, RK4, AB2, AB3, AB4, RTAM2, ZeroOrderHold,
+    FMUCoSimulation)}
 
 __all__ = ['INTEGRATORS', 'Integrator', 'IntegratorError', 'make_integrator']
 

@@ -40,6 +40,8 @@ class Integrator:
     multistep = False
     #: Derivative evaluations per frame in steady state (a multistep method's starter aside).
     evaluations = 1
+    #: Whether the method lets the model step itself (``model.cosimulation``).
+    steps_model = False
 
     def __init__(self):
         self.reset()
@@ -53,7 +55,21 @@ class Integrator:
         """Forget all history (multistep methods restart with their starter)."""
 
     def check(self, model):
-        """Raise :class:`IntegratorError` when this method cannot integrate ``model``."""
+        """
+        Raise :class:`IntegratorError` when this method cannot integrate ``model``.
+
+        A model that steps itself (a Co-Simulation FMU) takes only a method
+        that lets it (``fmu_cosimulation``), and such a method only such a
+        model.  Subclasses that refine the check call this one first.
+        """
+        if getattr(model, 'cosimulation', False) and not self.steps_model:
+            raise IntegratorError(
+                f"plant '{model.name}' is a Co-Simulation FMU, which steps itself with its "
+                f"own solver: use integrator 'fmu_cosimulation', not '{self.name}'")
+        if self.steps_model and not getattr(model, 'cosimulation', False):
+            raise IntegratorError(
+                f"integrator '{self.name}' steps Co-Simulation FMUs only; plant "
+                f"'{model.name}' is integrated by the host: choose another integrator")
 
     def step(self, model, t, x, h, u_at):
         """

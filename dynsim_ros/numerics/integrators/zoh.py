@@ -38,6 +38,7 @@ class ZeroOrderHold(Integrator):
 
     def check(self, model):
         """Refuse a nonlinear model; the message suggests other methods."""
+        super().check(model)
         if not model.linear:
             raise IntegratorError(
                 f"integrator 'zoh' (exact discretisation for a held input) needs a linear "

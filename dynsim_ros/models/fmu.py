@@ -1,0 +1,474 @@
+"""
+Any FMI 2.0 FMU as a plant model, read and run with fmpy.
+
+The model's states, inputs, outputs and parameters come from the FMU's
+``modelDescription.xml`` (see ``doc/fmu.md``):
+
+- Model Exchange: the continuous states are the plant's states, named after
+  their variables; ``f(t, x, u)`` sets time, states and inputs and returns
+  the FMU's derivatives, ``g`` its output variables.  Our integrators step it.
+- Co-Simulation: the FMU steps itself (``do_step``, integrator
+  ``fmu_cosimulation``); the plant has no states of its own.
+
+Variable names become ROS names by :func:`ros_name`.  Every problem with
+the file is a :class:`~dynsim_ros.settings.params.ParameterError` of
+``fmu_path``.  fmpy is imported on first use, so the other plants do not
+need it.
+"""
+
+import ctypes
+import math
+import os
+import re
+import shutil
+import tempfile
+import weakref
+
+from dynsim_ros.models.base import Model
+from dynsim_ros.settings.params import Param, ParameterError
+import numpy as np
+
+#: The parameter that names the FMU file (read-only in a node).
+FMU_PATH = Param('fmu_path', '', 'path of the FMU file (.fmu, FMI 2.0) to run as the plant',
+                 kind='str', read_only=True)
+
+#: Parameter kinds of the FMU variable types exposed as plant parameters.
+PARAMETER_KINDS = {'Real': 'float', 'Integer': 'int', 'Enumeration': 'int', 'Boolean': 'bool'}
+
+#: Interfaces of the FMI standard, in the order one is chosen when an FMU has both.
+INTERFACES = ('ModelExchange', 'CoSimulation')
+
+#: Name of the integrator that lets a Co-Simulation FMU step itself.
+COSIMULATION_INTEGRATOR = 'fmu_cosimulation'
+
+
+def ros_name(name):
+    """
+    Return the ROS name of an FMU variable.
+
+    Every run of characters other than ASCII letters and digits becomes one
+    ``_``, leading and trailing ``_`` are dropped, and a name that would
+    start with a digit gets the prefix ``v``: ``tank.level`` -> ``tank_level``,
+    ``pipe[2].flow`` -> ``pipe_2_flow``, ``2nd`` -> ``v2nd``.  Returns ``''``
+    for a name with no letter or digit.
+    """
+    text = re.sub(r'[^A-Za-z0-9]+', '_', name).strip('_')
+    return 'v' + text if text[:1].isdigit() else text
+
+
+def _bad(path, allowed):
+    """Return the ParameterError of an FMU that cannot be used."""
+    return ParameterError('fmu_path', path, allowed)
+
+
+def _number(text, default=None):
+    """Return a model-description number (a string or None) as a float."""
+    return default if text is None else float(text)
+
+
+class FMUDescription:
+    """
+    What the plant needs to know of one FMU file, read once per file version.
+
+    Attributes
+    ----------
+    path : str
+        The file as given.
+    interface : str
+        ``ModelExchange`` or ``CoSimulation``.
+    states, inputs, outputs : tuple of (str, int)
+        ROS name and value reference of each state, input and output.
+    derivatives : tuple of int
+        Value references of the state derivatives, in state order.
+    parameters : tuple of Param
+        The FMU's parameters as plant parameters.
+    parameter_refs : dict
+        ROS name -> (FMU type, value reference) of each parameter.
+    units : dict
+        ROS name -> unit of each signal that has one.
+    input_ranges : dict
+        ROS name -> (low, high) of each input.
+    start_time, stop_time : float
+        The DefaultExperiment's times [s] (``stop_time`` None when unset).
+
+    """
+
+    def __init__(self, path):
+        self.path = path
+        md = _read(path)
+        self.md = md
+        if md.fmiVersion != '2.0':
+            raise _bad(path, f'an FMI 2.0 FMU (this one is FMI {md.fmiVersion}, '
+                       'not supported yet)')
+        if md.modelExchange is not None:
+            self.interface, self.identifier = 'ModelExchange', md.modelExchange.modelIdentifier
+        elif md.coSimulation is not None:
+            self.interface, self.identifier = 'CoSimulation', md.coSimulation.modelIdentifier
+        else:
+            raise _bad(path, 'an FMU with a ModelExchange or CoSimulation interface')
+        me = self.interface == 'ModelExchange'
+        if me and md.numberOfEventIndicators:
+            raise _bad(path, f'an FMU without event indicators: this one has '
+                       f'{md.numberOfEventIndicators}, and events are not supported yet '
+                       '(they would be integrated across)')
+        self.directional = bool(me and md.modelExchange.providesDirectionalDerivative)
+        experiment = md.defaultExperiment
+        self.start_time = _number(experiment and experiment.startTime, 0.0)
+        stop = _number(experiment and experiment.stopTime)
+        self.stop_time = None if stop is None else stop - self.start_time
+        names = {}
+
+        def claim(variable):
+            name = ros_name(variable.name)
+            if not name:
+                raise _bad(path, 'an FMU whose variable names have letters or digits '
+                           f"('{variable.name}' has none)")
+            other = names.setdefault(name, variable)
+            if other is not variable:
+                raise _bad(path, 'an FMU whose variables map to distinct ROS names: '
+                           f"'{other.name}' and '{variable.name}' both map to '{name}'")
+            if name == FMU_PATH.name:
+                raise _bad(path, f"an FMU without a variable named '{name}' (the plant "
+                           'parameter that names the file)')
+            return name
+
+        def real(variable, role):
+            if variable.type != 'Real':
+                raise _bad(path, f'an FMU whose {role}s are Real: {role} '
+                           f"'{variable.name}' is {variable.type}")
+            return claim(variable), variable.valueReference
+
+        self.units = {}
+        self.input_ranges = {}
+        states, derivatives = [], []
+        if me:
+            for unknown in md.derivatives:
+                state = unknown.variable.derivative
+                states.append(real(state, 'state'))
+                derivatives.append(unknown.variable.valueReference)
+                self._unit(states[-1][0], state)
+        self.states, self.derivatives = tuple(states), tuple(derivatives)
+        inputs, outputs, parameters, refs = [], [], [], {}
+        for variable in md.modelVariables:
+            if variable.causality == 'input':
+                inputs.append(real(variable, 'input'))
+                name = inputs[-1][0]
+                self._unit(name, variable)
+                self.input_ranges[name] = (
+                    _number(_attribute(variable, 'min'), -math.inf),
+                    _number(_attribute(variable, 'max'), math.inf))
+            elif variable.causality == 'output':
+                outputs.append(real(variable, 'output'))
+                self._unit(outputs[-1][0], variable)
+            elif variable.causality == 'parameter' and variable.type in PARAMETER_KINDS:
+                name = claim(variable)
+                parameters.append(self._parameter(name, variable, me))
+                refs[name] = (variable.type, variable.valueReference)
+        self.inputs, self.outputs = tuple(inputs), tuple(outputs)
+        self.parameters, self.parameter_refs = tuple(parameters), refs
+        self._unzipped = None
+
+    def _unit(self, name, variable):
+        """Record the unit of a signal, if it has one."""
+        unit = _attribute(variable, 'unit')
+        if unit:
+            self.units[name] = unit
+
+    @staticmethod
+    def _parameter(name, variable, me):
+        """Return the plant parameter of an FMU parameter variable."""
+        kind = PARAMETER_KINDS[variable.type]
+        start = variable.start
+        if kind == 'bool':
+            default = str(start).lower() in ('true', '1')
+        elif kind == 'int':
+            default = int(float(start or 0))
+        else:
+            default = float(start or 0.0)
+        low, high = _attribute(variable, 'min'), _attribute(variable, 'max')
+        what = variable.description or f"FMU parameter '{variable.name}'"
+        # A Co-Simulation FMU keeps its state inside: a new instance would
+        # start over, so no parameter changes at run time.
+        tunable = variable.variability == 'tunable' and me
+        return Param(name, default, what, kind=kind, unit=_attribute(variable, 'unit') or '',
+                     minimum=None if low is None or kind == 'bool' else float(low),
+                     maximum=None if high is None or kind == 'bool' else float(high),
+                     read_only=not tunable)
+
+    def unzipped(self):
+        """Return the directory the FMU is extracted to (once), checking its binary."""
+        if self._unzipped is None:
+            import fmpy
+            platforms = fmpy.supported_platforms(self.path)
+            if fmpy.platform not in platforms:
+                raise _bad(self.path, f'an FMU with a binary for this platform '
+                           f"({fmpy.platform}); this one has: {', '.join(platforms) or 'none'}")
+            directory = tempfile.mkdtemp(prefix='dynsim_fmu_')
+            weakref.finalize(self, shutil.rmtree, directory, True)
+            try:
+                fmpy.extract(self.path, directory)
+            except Exception as err:  # noqa: B902 - fmpy raises plain Exceptions
+                raise _bad(self.path, f'an FMU that can be extracted ({err})') from None
+            self._unzipped = directory
+        return self._unzipped
+
+
+def _attribute(variable, name):
+    """Return a variable's attribute, else that of its declared type, else None."""
+    value = getattr(variable, name, None)
+    declared = getattr(variable, 'declaredType', None)
+    if value in (None, '') and declared is not None:
+        value = getattr(declared, name, None)
+    return value or None
+
+
+def _read(path):
+    """Return fmpy's model description of the file at ``path``, or raise."""
+    if not isinstance(path, str) or not path:
+        raise _bad(path, 'the path of an FMU file (.fmu)')
+    if not os.path.isfile(path):
+        raise _bad(path, 'the path of an FMU file (.fmu); there is no such file')
+    import zipfile
+
+    from fmpy import read_model_description
+    try:
+        return read_model_description(path)
+    except zipfile.BadZipFile:
+        raise _bad(path, 'an FMU file (a ZIP archive); this file is not one') from None
+    except Exception as err:  # noqa: B902 - fmpy raises plain Exceptions
+        text = ' '.join(str(err).split())
+        raise _bad(path, f'an FMU with a readable modelDescription.xml ({text})') from None
+
+
+_CACHE = {}
+
+
+def describe(path):
+    """Return the :class:`FMUDescription` of ``path`` (cached while the file is unchanged)."""
+    try:
+        stat = os.stat(path)
+        key = (os.path.realpath(path), stat.st_mtime_ns, stat.st_size)
+    except (OSError, TypeError, ValueError):
+        return FMUDescription(path)  # raises the message for a missing path
+    if key not in _CACHE:
+        _CACHE[key] = FMUDescription(path)
+    return _CACHE[key]
+
+
+def _doubles(n):
+    """Return a ctypes array of ``n`` doubles."""
+    return (ctypes.c_double * n)()
+
+
+def _refs(refs):
+    """Return a ctypes array of value references."""
+    return (ctypes.c_uint * len(refs))(*refs)
+
+
+def _free(fmu):
+    """Terminate and free an FMU instance (finaliser; never raises)."""
+    try:
+        fmu.terminate()
+    except Exception:  # noqa: B902 - best effort at exit
+        pass
+    try:
+        fmu.freeInstance()
+    except Exception:  # noqa: B902 - best effort at exit
+        pass
+
+
+class FMUModel(Model):
+    """
+    A plant defined by an FMU file (parameter ``fmu_path``).
+
+    The parameters besides ``fmu_path`` are the FMU's; see
+    :meth:`parameter_specs`.  Building the model instantiates and
+    initialises the FMU, so a failure there is a ParameterError at once.
+    """
+
+    name = 'fmu'
+    parameters = (FMU_PATH,)
+
+    @classmethod
+    def parameter_specs(cls, values=None):
+        """Return ``fmu_path`` and, once it is given, the FMU's parameters."""
+        path = (values or {}).get(FMU_PATH.name, FMU_PATH.default)
+        if path == FMU_PATH.default:
+            return cls.parameters
+        return cls.parameters + describe(FMU_PATH.validate(path)).parameters
+
+    def configure(self):
+        """Read the FMU, instantiate and initialise it with the parameter values."""
+        path = self.params[FMU_PATH.name]
+        desc = describe(path)
+        self.description = desc
+        self.cosimulation = desc.interface == 'CoSimulation'
+        self.state_names = tuple(n for n, _ in desc.states)
+        self.input_names = tuple(n for n, _ in desc.inputs)
+        self.output_names = tuple(n for n, _ in desc.outputs)
+        self.units = dict(desc.units)
+        self.input_ranges = dict(desc.input_ranges)
+        self.stop_time = desc.stop_time
+        self._nx, self._nu, self._ny = (len(self.state_names), len(self.input_names),
+                                        len(self.output_names))
+        self._x_refs = _refs([r for _, r in desc.states])
+        self._u_refs = _refs([r for _, r in desc.inputs])
+        self._y_refs = _refs([r for _, r in desc.outputs])
+        self._dx_refs = _refs(desc.derivatives)
+        self._x_buf, self._dx_buf = _doubles(self._nx), _doubles(self._nx)
+        self._u_buf, self._y_buf = _doubles(self._nu), _doubles(self._ny)
+        self._fmu = self._instantiate()
+        self._x0 = self._initialise()
+        self._fresh = True
+
+    def _instantiate(self):
+        """Load the binary and instantiate the FMU."""
+        desc = self.description
+        from fmpy.fmi2 import FMU2Model, FMU2Slave
+        kind = FMU2Slave if self.cosimulation else FMU2Model
+        try:
+            fmu = kind(guid=desc.md.guid, unzipDirectory=desc.unzipped(),
+                       modelIdentifier=desc.identifier, instanceName='dynsim_ros')
+        except Exception as err:  # noqa: B902 - fmpy raises plain Exceptions
+            raise _bad(desc.path, f'an FMU whose binary loads ({_one_line(err)})') from None
+        try:
+            fmu.instantiate()
+        except Exception:  # noqa: B902 - fmpy raises plain Exceptions
+            raise _bad(desc.path, 'an FMU that instantiates; fmi2Instantiate failed') from None
+        weakref.finalize(self, _free, fmu)
+        return fmu
+
+    def _initialise(self):
+        """Set the parameters, initialise, and return the initial state."""
+        desc, fmu = self.description, self._fmu
+        try:
+            fmu.setupExperiment(startTime=desc.start_time)
+            for name, (kind, ref) in desc.parameter_refs.items():
+                value = self.params[name]
+                if kind == 'Real':
+                    fmu.setReal([ref], [value])
+                elif kind == 'Boolean':
+                    fmu.setBoolean([ref], [value])
+                else:
+                    fmu.setInteger([ref], [value])
+            fmu.enterInitializationMode()
+            fmu.exitInitializationMode()
+            if self.cosimulation:
+                return np.zeros(0)
+            while True:
+                needed, terminate, _, _, timed, when = fmu.newDiscreteStates()
+                if terminate:
+                    raise _bad(desc.path, 'an FMU that does not ask to terminate at its start')
+                if timed:
+                    raise _bad(desc.path, f'an FMU without time events: this one has one at '
+                               f't = {when:g} s, and events are not supported yet')
+                if not needed:
+                    break
+            fmu.enterContinuousTimeMode()
+            fmu.getContinuousStates(self._x_buf, self._nx)
+        except ParameterError:
+            raise
+        except Exception as err:  # noqa: B902 - fmpy raises plain Exceptions
+            values = ', '.join(f'{n} = {self.params[n]!r}' for n in desc.parameter_refs)
+            raise _bad(desc.path, 'an FMU that initialises with its parameters ('
+                       f'{values or "none"}); {_one_line(err)}') from None
+        return np.array(self._x_buf[:], dtype=float)
+
+    def _set(self, t, x, u):
+        """Set time, states and inputs of a Model-Exchange instance."""
+        fmu, c = self._fmu, self._fmu.component
+        if not self.cosimulation:
+            fmu.fmi2SetTime(c, self.description.start_time + float(t))
+            if self._nx:
+                self._x_buf[:] = [float(v) for v in x]
+                fmu.fmi2SetContinuousStates(c, self._x_buf, self._nx)
+        self._set_inputs(u)
+
+    def _set_inputs(self, u):
+        """Set the input variables."""
+        if self._nu:
+            self._u_buf[:] = [float(v) for v in u]
+            self._fmu.fmi2SetReal(self._fmu.component, self._u_refs, self._nu, self._u_buf)
+
+    def f(self, t, x, u):
+        """Return the FMU's state derivatives at ``(t, x, u)``."""
+        if self.cosimulation:
+            return np.zeros(0)
+        self._call(self._set, t, x, u)
+        self._call(self._fmu.fmi2GetDerivatives, self._fmu.component, self._dx_buf, self._nx)
+        return np.array(self._dx_buf[:], dtype=float)
+
+    def g(self, t, x, u):
+        """Return the FMU's outputs at ``(t, x, u)``."""
+        self._call(self._set, t, x, u)
+        if self._ny:
+            self._call(self._fmu.fmi2GetReal, self._fmu.component, self._y_refs, self._ny,
+                       self._y_buf)
+        return np.array(self._y_buf[:], dtype=float)
+
+    def do_step(self, t, h, u):
+        """Co-Simulation: let the FMU step from ``t`` to ``t + h`` with inputs ``u`` held."""
+        self._fresh = False
+        self._call(self._set_inputs, u)
+        self._call(self._fmu.doStep, self.description.start_time + float(t), float(h))
+        return np.zeros(0)
+
+    @staticmethod
+    def _call(function, *args):
+        """Call into the FMU; a failed FMI call is a ValueError saying which."""
+        try:
+            return function(*args)
+        except ValueError:
+            raise
+        except Exception as err:  # noqa: B902 - fmpy raises plain Exceptions
+            raise ValueError(f'the FMU failed: {_one_line(err)}') from None
+
+    def initial_state(self):
+        """Return the initial state (Co-Simulation: reset and re-initialise the FMU first)."""
+        if self.cosimulation and not self._fresh:
+            self._call(self._fmu.reset)
+            self._initialise()
+            self._fresh = True
+        return self._x0.copy()
+
+    def constrain(self, x):
+        """Tell a Model-Exchange FMU that a step is complete; refuse a step event."""
+        if not self.cosimulation and self._nx:
+            fmu = self._fmu
+            self._x_buf[:] = [float(v) for v in x]
+            self._call(fmu.fmi2SetContinuousStates, fmu.component, self._x_buf, self._nx)
+            event, terminate = self._call(fmu.completedIntegratorStep)
+            if event or terminate:
+                raise ValueError('the FMU asks to ' + (
+                    'terminate the simulation' if terminate else
+                    'enter event mode (a step event), which is not supported yet'))
+        return x
+
+    def linearize(self, x=None, u=None, t=0.0):
+        """
+        Return ``(A, B)`` from the FMU's directional derivatives where it has them.
+
+        Otherwise central differences (the base class); a Co-Simulation FMU
+        has no states, so empty matrices.
+        """
+        if self.cosimulation:
+            return np.zeros((0, 0)), np.zeros((0, self._nu))
+        if not self.description.directional:
+            return super().linearize(x, u, t)
+        x = self._x0 if x is None else np.asarray(x, float)
+        u = np.zeros(self._nu) if u is None else np.asarray(u, float)
+        self._call(self._set, t, x, u)
+        columns = []
+        for knowns in (self._x_refs, self._u_refs):
+            for j in range(len(knowns)):
+                seed = [0.0] * len(knowns)
+                seed[j] = 1.0
+                columns.append(self._call(self._fmu.getDirectionalDerivative,
+                                          list(self._dx_refs), list(knowns), seed))
+        jac = np.array(columns, dtype=float).reshape(-1, self._nx).T
+        return jac[:, :self._nx], jac[:, self._nx:]
+
+
+def _one_line(err):
+    """Return an exception's text on one line."""
+    return ' '.join(str(err).split()) or type(err).__name__

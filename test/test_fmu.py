@@ -1,0 +1,150 @@
+"""The ``fmu`` plant model, ROS-free: test FMUs built from C against the built-in tank."""
+
+from dynsim_ros.models.fmu import FMUModel, ros_name
+from dynsim_ros.models.tank import Tank
+from dynsim_ros.numerics.integrators import IntegratorError, make_integrator
+from dynsim_ros.numerics.integrators.stability import check_step
+from dynsim_ros.numerics.open_loop import run
+from dynsim_ros.numerics.signals import Signal
+from dynsim_ros.settings.params import ParameterError
+import numpy as np
+import pytest
+
+#: Inflow [m^3/s] of the runs: a step at 0.5 s, from one in the book's range.
+INFLOW = 'step:0.0005,0.002,0.5'
+TOL = 1e-12
+
+
+def _inputs():
+    return {'inflow': Signal(INFLOW)}
+
+
+@pytest.mark.parametrize('integrator, policy', [
+    ('rk4', 'exact'), ('rk4', 'hold'), ('euler', 'hold'), ('rk2_heun', 'exact'),
+    ('rk3_rt', 'subframe'), ('ab3', 'hold'), ('rtam2', 'subframe'),
+    ('ab2', 'extrapolate_linear'), ('rk2_midpoint', 'delay')])
+def test_model_exchange_tank_equals_builtin_tank_frame_for_frame(fmus, integrator, policy):
+    values = {'area': 1.5, 'resistance': 900.0, 'initial_level': 0.7}
+    fmu = FMUModel(fmu_path=fmus['tank_me'], **values)
+    tank = Tank(**values)
+    t_f, x_f, y_f = run(fmu, integrator, policy, 0.02, 6.0, _inputs())
+    t_b, x_b, y_b = run(tank, integrator, policy, 0.02, 6.0, _inputs())
+    assert len(t_f) == 301
+    assert np.array_equal(t_f, t_b)
+    assert np.max(np.abs(x_f - x_b)) <= TOL
+    assert np.max(np.abs(y_f - y_b)) <= TOL
+    assert x_f[-1, 0] != pytest.approx(0.7)  # the level moved
+
+
+def test_model_exchange_signals_parameters_and_units_come_from_the_description(fmus):
+    fmu = FMUModel(fmu_path=fmus['tank_me'])
+    assert fmu.state_names == ('level',)
+    assert fmu.input_names == ('inflow',)
+    assert fmu.output_names == ('level', 'outflow', 'spill')
+    assert fmu.units == {'level': 'm', 'inflow': 'm3/s', 'outflow': 'm3/s', 'spill': 'm3/s'}
+    assert fmu.input_range('inflow') == (0.0, np.inf)
+    specs = {p.name: p for p in FMUModel.parameter_specs({'fmu_path': fmus['tank_me']})}
+    assert list(specs) == ['fmu_path', 'area', 'resistance', 'initial_level']
+    assert specs['fmu_path'].read_only
+    assert (specs['area'].default, specs['area'].unit, specs['area'].read_only) == (
+        0.9290304, 'm2', False)  # tunable
+    assert specs['resistance'].minimum == 1e-9
+    assert specs['initial_level'].read_only  # fixed
+    assert fmu.params == {'fmu_path': fmus['tank_me'], 'area': 0.9290304,
+                          'resistance': 1291.669, 'initial_level': 1.2192}
+    assert np.array_equal(fmu.initial_state(), [1.2192])
+    assert fmu.stop_time is None
+    assert FMUModel.parameter_specs() == FMUModel.parameters
+
+
+@pytest.mark.parametrize('variant', ['tank_me', 'tank_me_fd'])
+def test_jacobian_from_directional_derivatives_or_differences(fmus, variant):
+    fmu = FMUModel(fmu_path=fmus[variant], area=2.0, resistance=500.0)
+    a, b = fmu.linearize(np.array([0.4]), np.array([0.001]))
+    assert a.shape == b.shape == (1, 1)
+    assert a[0, 0] == pytest.approx(-1.0 / 1000.0, rel=1e-8)
+    assert b[0, 0] == pytest.approx(0.5, rel=1e-8)
+    report = check_step(fmu, 'euler', 1.0)
+    assert report.max_step == pytest.approx(2000.0, rel=1e-6)  # 2 tau for Euler
+
+
+def test_names_map_to_ros_names_by_the_documented_rule(fmus):
+    assert ros_name('tank.level') == 'tank_level'
+    assert ros_name('pipe[2].flow') == 'pipe_2_flow'
+    assert ros_name('__x__') == 'x'
+    assert ros_name('2nd') == 'v2nd'
+    assert ros_name('a..b') == 'a_b'
+    fmu = FMUModel(fmu_path=fmus['dotted'])
+    assert fmu.state_names == ('tank_level',)
+    assert fmu.input_names == ('tank_in_flow_1',)
+    assert fmu.output_names == ('tank_level', 'outflow', 'spill')
+    assert fmu.unit('tank_level') == 'm'
+
+
+def _refused(path, **values):
+    with pytest.raises(ParameterError) as info:
+        FMUModel(fmu_path=path, **values)
+    assert info.value.name == 'fmu_path'
+    return str(info.value)
+
+
+@pytest.mark.parametrize('variant, words', [
+    ('missing', 'there is no such file'),
+    ('not_a_zip', 'this file is not one'),
+    ('no_binary', 'a binary for this platform'),
+    ('wrong_guid', 'fmi2Instantiate failed'),
+    ('integer_input', "input 'inflow' is Integer"),
+    ('collision', "'outflow_' and 'outflow' both map to 'outflow'"),
+    ('event_indicator', 'this one has 1, and events are not supported'),
+    ('time_event', 'this one has one at t = 1 s'),
+])
+def test_bad_fmus_get_one_clear_message(fmus, variant, words):
+    message = _refused(fmus[variant])
+    assert message.startswith(f"parameter 'fmu_path' = '{fmus[variant]}' is not allowed: ")
+    assert words in message
+    assert '\n' not in message
+
+
+def test_an_empty_path_is_refused():
+    assert 'the path of an FMU file' in _refused('')
+
+
+def test_a_failing_initialisation_is_refused_naming_the_parameters(fmus):
+    message = _refused(fmus['tank_me'], area=0.0)
+    assert 'initialises with its parameters' in message and 'area = 0.0' in message
+    with pytest.raises(ParameterError, match="'resistance' = 0.0"):
+        FMUModel(fmu_path=fmus['tank_me'], resistance=0.0)  # below the FMU's min
+    with pytest.raises(ParameterError, match='unknown parameter'):
+        FMUModel(fmu_path=fmus['tank_me'], diameter=1.0)
+
+
+def test_cosimulation_fmu_steps_itself_once_per_frame(fmus):
+    fmu = FMUModel(fmu_path=fmus['tank_cs'], area=1.5)
+    assert fmu.cosimulation and fmu.state_names == ()
+    assert fmu.output_names == ('level', 'outflow', 'spill')
+    assert all(p.read_only for p in fmu.parameters)
+    # Its doStep is the exact solution for a held inflow: as zoh on the tank.
+    t_c, _, y_c = run(fmu, 'fmu_cosimulation', 'hold', 0.05, 8.0, _inputs())
+    _, _, y_z = run(Tank(area=1.5), 'zoh', 'hold', 0.05, 8.0, _inputs())
+    assert len(t_c) == 161
+    assert np.max(np.abs(y_c - y_z)) <= TOL
+    # A second run starts again from the initial level (the FMU is reset).
+    assert np.array_equal(run(fmu, 'fmu_cosimulation', 'hold', 0.05, 8.0, _inputs())[2], y_c)
+    assert check_step(fmu, 'fmu_cosimulation', 0.05).stable
+
+
+def test_cosimulation_integrator_and_model_exchange_fmu_refuse_each_other(fmus):
+    cs = FMUModel(fmu_path=fmus['tank_cs'])
+    me = FMUModel(fmu_path=fmus['tank_me'])
+    with pytest.raises(IntegratorError, match="use integrator 'fmu_cosimulation', not 'rk4'"):
+        make_integrator('rk4').check(cs)
+    with pytest.raises(IntegratorError, match='fmu_cosimulation'):
+        make_integrator('zoh').check(cs)
+    for model in (me, Tank()):
+        with pytest.raises(IntegratorError, match='steps Co-Simulation FMUs only'):
+            make_integrator('fmu_cosimulation').check(model)
+
+
+def test_stop_time_is_read_from_the_default_experiment(fmus):
+    assert FMUModel(fmu_path=fmus['tank_me_stop']).stop_time == 0.5
+    assert FMUModel(fmu_path=fmus['tank_cs_stop']).stop_time == 0.5
