@@ -5,7 +5,9 @@ from dynsim_ros.models.tank import Tank
 from dynsim_ros.numerics.integrators import IntegratorError, make_integrator
 from dynsim_ros.numerics.integrators.stability import check_step
 from dynsim_ros.numerics.open_loop import run
+from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.signals import Signal
+from dynsim_ros.numerics.simulation import Simulation
 from dynsim_ros.settings.params import ParameterError
 import numpy as np
 import pytest
@@ -145,6 +147,25 @@ def test_cosimulation_integrator_and_model_exchange_fmu_refuse_each_other(fmus):
             make_integrator('fmu_cosimulation').check(model)
 
 
-def test_stop_time_is_read_from_the_default_experiment(fmus):
-    assert FMUModel(fmu_path=fmus['tank_me_stop']).stop_time == 0.5
-    assert FMUModel(fmu_path=fmus['tank_cs_stop']).stop_time == 0.5
+@pytest.mark.parametrize('variant, integrator', [
+    ('tank_me', 'rk4'), ('tank_cs', 'fmu_cosimulation')])
+def test_the_stop_time_ends_a_run_at_its_last_frame(fmus, variant, integrator):
+    stopping = FMUModel(fmu_path=fmus[variant + '_stop'])
+    assert stopping.stop_time == 0.5
+    assert FMUModel(fmu_path=fmus[variant]).stop_time is None
+    t, x, y = run(stopping, integrator, 'hold', 0.03, 2.0, _inputs())
+    assert t[-1] == pytest.approx(0.48) and len(t) == 17  # 16 * 0.03 <= 0.5 < 17 * 0.03
+    t_free, x_free, y_free = run(FMUModel(fmu_path=fmus[variant]), integrator, 'hold', 0.03,
+                                 2.0, _inputs())
+    assert len(t_free) == 67
+    assert np.array_equal(y, y_free[:17]) and np.array_equal(x, x_free[:17])
+    sim = Simulation(stopping, make_integrator(integrator), make_policy('hold'), 0.25)
+    assert sim.end_frame == 2
+    sim.advance(lambda c: [0.001])
+    assert not sim.finished
+    sim.advance(lambda c: [0.001])
+    assert sim.finished and sim.t == 0.5
+    with pytest.raises(ValueError, match='stops at its stop time, t = 0.5 s'):
+        sim.advance(lambda c: [0.001])
+    sim.reset()
+    assert not sim.finished

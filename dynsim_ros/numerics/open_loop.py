@@ -151,7 +151,8 @@ def run(model, integrator, policy_name, step_size, duration, inputs=None):
         Frame length ``h`` [s].
     duration : float
         End time [s]; the run has the whole frames in it (:func:`frame_count`),
-        so it ends at the last ``t_n`` that is not after ``duration``.
+        so it ends at the last ``t_n`` that is not after ``duration``, or
+        earlier at the model's stop time (``model.stop_time``).
     inputs : dict, optional
         Input name -> callable of time [s]; inputs not given are 0.
 
@@ -182,6 +183,8 @@ def run(model, integrator, policy_name, step_size, duration, inputs=None):
         integrator = make_integrator(integrator)
     policy = make_policy(policy_name, u if policy_name == 'exact' else None)
     sim = Simulation(model, integrator, policy, h)
+    if sim.end_frame is not None:
+        frames = min(frames, sim.end_frame)
     times = np.empty(frames + 1)
     states = np.empty((frames + 1, len(model.state_names)))
     outputs = np.empty((frames + 1, len(model.output_names)))

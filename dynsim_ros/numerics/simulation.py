@@ -3,7 +3,10 @@ A fixed-step simulation: one model, one integrator, one input policy.
 
 The same object serves the offline ``simulate`` command and the plant node,
 so both produce the same numbers frame for frame.  Simulated time is
-``t0 + n h``, computed from the frame count, never accumulated.
+``t0 + n h``, computed from the frame count, never accumulated.  A model
+with a stop time (an FMU's ``DefaultExperiment stopTime``) ends at the last
+frame not after it (:attr:`Simulation.end_frame`); it does not advance
+beyond.
 """
 
 import numpy as np
@@ -39,6 +42,26 @@ class Simulation:
         self.reset()
 
     @property
+    def end_frame(self):
+        """
+        Return the index of the model's last frame, or None when it has no stop time.
+
+        The last frame time ``n h`` not after the stop time, by the rounding
+        rule of :func:`dynsim_ros.numerics.open_loop.whole_frames`.
+        """
+        stop = getattr(self.model, 'stop_time', None)
+        if stop is None:
+            return None
+        from dynsim_ros.numerics.open_loop import whole_frames
+        return max(whole_frames(stop, self.step_size)[0], 0)
+
+    @property
+    def finished(self):
+        """Return whether the simulation has reached the model's stop time."""
+        end = self.end_frame
+        return end is not None and self.n >= end
+
+    @property
     def t(self):
         """Return the simulated time of the current frame [s]."""
         return self.t0 + self.n * self.step_size
@@ -67,7 +90,15 @@ class Simulation:
             each ``c`` in :meth:`sample_times` (a node passes the latest
             values received; offline, the input function).
 
+        Raises
+        ------
+        ValueError
+            When the simulation has reached the model's stop time.
+
         """
+        if self.finished:
+            raise ValueError(f'the model stops at its stop time, t = '
+                             f'{self.model.stop_time:g} s; it does not advance beyond it')
         h = self.step_size
         t = self.t
         self.policy.begin_frame(t, h)
