@@ -9,6 +9,7 @@ answer: nothing of ROS is mocked, only the clock is the test's.
 """
 
 import itertools
+import math
 import time
 
 from builtin_interfaces.msg import Time as TimeMsg
@@ -170,3 +171,31 @@ class Harness:
         self.executor.shutdown(timeout_sec=0.0)
         self.node.destroy_node()
         self.driver.destroy_node()
+
+
+def piecewise(changes, h):
+    """Return ``u(t)``: the value last set at or before frame ``floor(t / h)``."""
+    def u(t):
+        """Return the input at ``t`` [s]."""
+        n = math.floor(t / h + 1e-6)
+        value = 0.0
+        for frame in sorted(changes):
+            if frame <= n:
+                value = changes[frame]
+        return value
+    return u
+
+
+def drive(harness, inputs, h, frames):
+    """Run ``frames + 1`` frames under the test clock, changing inputs between frames."""
+    h_ns = round(h * 1e9)
+    for name, changes in inputs.items():
+        if 0 in changes:
+            harness.set_input(name, changes[0])
+    for k in range(frames + 1):
+        harness.frame(T0 + k * h_ns)
+        # Past every sample time of frame k (all < 1), then the inputs of frame k + 1.
+        harness.set_clock(T0 + k * h_ns + round(0.9 * h_ns))
+        for name, changes in inputs.items():
+            if k + 1 in changes:
+                harness.set_input(name, changes[k + 1])

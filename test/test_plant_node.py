@@ -9,12 +9,10 @@ time until the node has the new value.  The reference is
 and piecewise-constant input sequence.
 """
 
-import math
-
 from dynsim_ros.models import make_model
 from dynsim_ros.numerics import open_loop
 import numpy as np
-from plant_harness import Harness, T0
+from plant_harness import drive, Harness, piecewise, T0
 import pytest
 import rclpy
 
@@ -54,34 +52,6 @@ CASES = [
 ]
 
 FRAMES = 36
-
-
-def piecewise(changes, h):
-    """Return ``u(t)``: the value last set at or before frame ``floor(t / h)``."""
-    def u(t):
-        """Return the input at ``t`` [s]."""
-        n = math.floor(t / h + 1e-6)
-        value = 0.0
-        for frame in sorted(changes):
-            if frame <= n:
-                value = changes[frame]
-        return value
-    return u
-
-
-def drive(harness, inputs, h, frames):
-    """Run ``frames + 1`` frames under the test clock, changing inputs between frames."""
-    h_ns = round(h * 1e9)
-    for name, changes in inputs.items():
-        if 0 in changes:
-            harness.set_input(name, changes[0])
-    for k in range(frames + 1):
-        harness.frame(T0 + k * h_ns)
-        # Past every sample time of frame k (all < 1), then the inputs of frame k + 1.
-        harness.set_clock(T0 + k * h_ns + round(0.9 * h_ns))
-        for name, changes in inputs.items():
-            if k + 1 in changes:
-                harness.set_input(name, changes[k + 1])
 
 
 @pytest.mark.parametrize('plant,params,integrator,policy,h,inputs', CASES,

@@ -1,0 +1,204 @@
+"""
+The ``fmu`` plant node: as ``simulate fmu`` frame for frame, parameters, stop time, bad FMUs.
+
+The node runs in-process under the test's ``/clock`` (``plant_harness``);
+the executables run as a user starts them for the start-up line and the
+refusals.
+"""
+
+from concurrent.futures import ThreadPoolExecutor
+import signal
+import subprocess
+
+from conftest import installed
+from dynsim_ros.cli import simulate
+from dynsim_ros.models.tank import Tank
+from dynsim_ros.numerics.integrators import make_integrator
+from dynsim_ros.numerics.policies import make_policy
+from dynsim_ros.numerics.simulation import Simulation
+import numpy as np
+from plant_harness import drive, Harness, T0
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+
+pytestmark = pytest.mark.ros
+
+H = 0.05
+FRAMES = 30
+#: The inflow [m^3/s]: 1e-3 from the start, 4e-3 from frame 11 (a step inside frame 10).
+CHANGES = {0: 1e-3, 11: 4e-3}
+SPEC = 'step:0.001,0.004,0.525'
+TANK = {'area': 0.01, 'resistance': 400.0, 'initial_level': 0.2}
+
+
+@pytest.fixture(scope='module', autouse=True)
+def ros():
+    """Initialise rclpy for this module."""
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+def _simulate(tmp_path, path, integrator, policy='hold'):
+    """Return the CSV of ``simulate fmu`` as ``(header, rows)``."""
+    csv = tmp_path / 'out.csv'
+    argv = ['fmu', '--set', f'fmu_path={path}', '--integrator', integrator, '--step-size',
+            str(H), '--duration', str(FRAMES * H), '--input', f'inflow={SPEC}',
+            '--input-policy', policy, '--csv', str(csv)]
+    for name, value in TANK.items():
+        argv += ['--set', f'{name}={value}']
+    assert simulate.main(argv) == 0
+    lines = csv.read_text().splitlines()
+    return lines[0].split(','), np.array([[float(v) for v in line.split(',')]
+                                          for line in lines[1:]])
+
+
+@pytest.mark.parametrize('variant, integrator', [
+    ('tank_me', 'rk4'), ('tank_me', 'rk3_rt'), ('tank_cs', 'fmu_cosimulation')])
+def test_node_under_simulated_clock_equals_simulate(fmus, tmp_path, variant, integrator):
+    """Every published state and output equals ``simulate fmu`` to 1e-12."""
+    header, rows = _simulate(tmp_path, fmus[variant], integrator)
+    assert header == ['t', 'level', 'outflow', 'spill'] if variant == 'tank_me' else \
+        header == ['t', 'level', 'outflow', 'spill']
+    harness = Harness('fmu', {'fmu_path': fmus[variant], 'integrator': integrator,
+                              'step_size': H, **TANK})
+    try:
+        drive(harness, {'inflow': CHANGES}, H, FRAMES)
+        topics = harness.node.value_topics
+        assert topics == ('level', 'outflow', 'spill')
+        harness.spin_until(lambda: all(len(harness.values[n]) >= FRAMES + 1 for n in topics),
+                           what='every value topic')
+        assert harness.stamps() == [T0 + k * round(H * 1e9) for k in range(FRAMES + 1)]
+        for i, name in enumerate(header[1:], start=1):
+            np.testing.assert_allclose(harness.values[name][:FRAMES + 1], rows[:, i],
+                                       rtol=0, atol=1e-12, err_msg=name)
+        assert rows[-1, 1] - rows[0, 1] > 1e-3  # the level rose
+        if variant == 'tank_me':
+            np.testing.assert_allclose(np.array(harness.positions())[:, 0], rows[:, 1],
+                                       rtol=0, atol=1e-12)
+        else:
+            assert harness.positions()[0] == []  # the FMU keeps its own state
+        values = dict(harness.node.health()[2])
+        assert values['integrator'] == integrator
+    finally:
+        harness.close()
+
+
+def test_a_tunable_parameter_change_applies_at_the_next_step_computed(fmus):
+    """``area`` changed after frame 10: frame 11 is already computed, frame 12 on use it."""
+    harness = Harness('fmu', {'fmu_path': fmus['tank_me'], 'step_size': H, **TANK})
+    h_ns = round(H * 1e9)
+    try:
+        harness.set_input('inflow', 2e-3)
+        for k in range(11):
+            harness.frame(T0 + k * h_ns)
+        result = harness.node.set_parameters([Parameter('area', value=0.02)])[0]
+        assert result.successful, result.reason
+        refused = harness.node.set_parameters([Parameter('initial_level', value=0.3)])[0]
+        assert not refused.successful  # a fixed parameter
+        for k in range(11, 21):
+            harness.frame(T0 + k * h_ns)
+        got = np.array(harness.positions())[:21, 0]
+        # The reference: the built-in tank, its area changed at the same step.
+        sim = Simulation(Tank(**TANK), make_integrator('rk4'), make_policy('hold'), H)
+        expected = [sim.x[0]]
+        for k in range(20):
+            if k == 11:
+                sim.replace_model(Tank(**{**TANK, 'area': 0.02}))
+            sim.advance(lambda c: [2e-3])
+            expected.append(sim.x[0])
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+        unchanged = Simulation(Tank(**TANK), make_integrator('rk4'), make_policy('hold'), H)
+        for _ in range(20):
+            unchanged.advance(lambda c: [2e-3])
+        assert abs(unchanged.x[0] - got[-1]) > 1e-4  # the change mattered
+    finally:
+        harness.close()
+
+
+def test_the_stop_time_ends_the_plant_in_mode_finished(fmus):
+    """stopTime 0.5 s: frames 0..10 at 0.05 s, then nothing more, mode finished; reset restarts."""
+    harness = Harness('fmu', {'fmu_path': fmus['tank_me_stop'], 'step_size': H})
+    h_ns = round(H * 1e9)
+    try:
+        for k in range(11):
+            harness.frame(T0 + k * h_ns)
+        harness.set_clock(T0 + 15 * h_ns)
+        harness.spin_for(0.2)
+        assert harness.stamps() == [T0 + k * h_ns for k in range(11)]
+        values = dict(harness.node.health()[2])
+        assert values['mode'] == 'finished'
+        assert values['simulated_time'] == pytest.approx(0.5)
+        assert harness.node.health()[0] == 0  # OK
+        assert harness.reset().success
+        harness.frame(T0 + 16 * h_ns)
+        assert harness.positions()[-1] == harness.positions()[0]  # the initial state again
+        assert dict(harness.node.health()[2])['mode'] == 'running'
+    finally:
+        harness.close()
+
+
+def _start(args):
+    """Start ``fmu_plant`` with ``args``; return the finished process (stopped after 3 s)."""
+    proc = subprocess.Popen([installed('fmu_plant'), '--ros-args', *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        out, err = proc.communicate(timeout=4)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    return proc.returncode, out + err
+
+
+BAD = {
+    'missing': 'there is no such file',
+    'not_a_zip': 'this file is not one',
+    'no_binary': 'a binary for this platform',
+    'wrong_guid': 'fmi2Instantiate failed',
+    'integer_input': "input 'inflow' is Integer",
+    'event_indicator': 'events are not supported',
+    'time_event': 'an FMU without time events',
+    'collision': "both map to 'outflow'",
+}
+
+
+@pytest.fixture(scope='module')
+def started(fmus):
+    """Start the executable once per case, in parallel: each bad FMU, none, and two good ones."""
+    cases = {name: ['-p', f'fmu_path:={fmus[name]}'] for name in BAD}
+    cases['none'] = []
+    cases['bad_area'] = ['-p', f"fmu_path:={fmus['tank_me']}", '-p', 'area:=0.0']
+    cases['tank_me'] = ['-p', f"fmu_path:={fmus['tank_me']}"]
+    cases['tank_cs'] = ['-p', f"fmu_path:={fmus['tank_cs']}"]
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        return dict(zip(cases, pool.map(_start, cases.values())))
+
+
+@pytest.mark.parametrize('name', [*BAD, 'none', 'bad_area'])
+def test_a_bad_fmu_is_one_error_line_and_exit_status_2(started, name):
+    status, text = started[name]
+    assert status == 2, text
+    assert 'Traceback' not in text
+    errors = [line for line in text.splitlines() if 'error:' in line]
+    assert len(errors) == 1, text
+    assert errors[0].startswith("fmu_plant: error: parameter 'fmu_path' = ")
+    words = {'none': 'the path of an FMU file', 'bad_area': 'area = 0.0'}.get(name) or BAD[name]
+    assert words in errors[0]
+
+
+def test_the_start_up_line_says_what_runs_with_units(started):
+    status, text = started['tank_me']
+    assert status == 0, text
+    assert 'fmu plant: integrator rk4, input policy hold' in text
+    assert 'inputs inflow [m3/s]; publishing level [m], outflow [m3/s], spill [m3/s]' in text
+    status, text = started['tank_cs']
+    assert status == 0, text
+    assert 'integrator fmu_cosimulation' in text and 'Co-Simulation' in text
+
+
+def test_simulate_refuses_a_bad_fmu_with_one_line(fmus, capsys):
+    assert simulate.main(['fmu', '--set', f"fmu_path={fmus['no_binary']}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith('simulate: error: ')
+    assert 'a binary for this platform' in err[0]
