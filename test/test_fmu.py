@@ -94,7 +94,7 @@ def _refused(path, **values):
     ('missing', 'there is no such file'),
     ('not_a_zip', 'this file is not one'),
     ('no_binary', 'a binary for this platform'),
-    ('wrong_guid', 'fmi2Instantiate failed'),
+    ('wrong_guid', 'fmi2Instantiate failed; the FMU says: GUID does not match this binary'),
     ('integer_input', "input 'inflow' is Integer"),
     ('collision', "'outflow_' and 'outflow' both map to 'outflow'"),
     ('event_indicator', 'this one has 1, and events are not supported'),
@@ -114,6 +114,7 @@ def test_an_empty_path_is_refused():
 def test_a_failing_initialisation_is_refused_naming_the_parameters(fmus):
     message = _refused(fmus['tank_me'], area=0.0)
     assert 'initialises with its parameters' in message and 'area = 0.0' in message
+    assert message.endswith('; the FMU says: area and resistance must be > 0')
     with pytest.raises(ParameterError, match="'resistance' = 0.0"):
         FMUModel(fmu_path=fmus['tank_me'], resistance=0.0)  # below the FMU's min
     with pytest.raises(ParameterError, match='unknown parameter'):

@@ -9,6 +9,7 @@ refusals.
 from concurrent.futures import ThreadPoolExecutor
 import signal
 import subprocess
+import time
 
 from conftest import installed
 from dynsim_ros.cli import simulate
@@ -118,7 +119,7 @@ def test_a_tunable_parameter_change_applies_at_the_next_step_computed(fmus):
 
 
 def test_the_stop_time_ends_the_plant_in_mode_finished(fmus):
-    """stopTime 0.5 s: frames 0..10 at 0.05 s, then nothing more, mode finished; reset restarts."""
+    """A stopTime of 0.5 s: frames 0..10 at 0.05 s, then none, mode finished; reset restarts."""
     harness = Harness('fmu', {'fmu_path': fmus['tank_me_stop'], 'step_size': H})
     h_ns = round(H * 1e9)
     try:
@@ -131,24 +132,39 @@ def test_the_stop_time_ends_the_plant_in_mode_finished(fmus):
         assert values['mode'] == 'finished'
         assert values['simulated_time'] == pytest.approx(0.5)
         assert harness.node.health()[0] == 0  # OK
-        assert harness.reset().success
+        assert harness.reset().success  # re-anchored at the clock: frame 0 at T0 + 15 h
         harness.frame(T0 + 16 * h_ns)
-        assert harness.positions()[-1] == harness.positions()[0]  # the initial state again
+        assert harness.stamps()[11:] == [T0 + 15 * h_ns, T0 + 16 * h_ns]
+        assert harness.positions()[11] == harness.positions()[0]  # the initial state again
+        assert harness.positions()[12] == harness.positions()[1]
         assert dict(harness.node.health()[2])['mode'] == 'running'
     finally:
         harness.close()
 
 
-def _start(args):
-    """Start ``fmu_plant`` with ``args``; return the finished process (stopped after 3 s)."""
+def _refused(args):
+    """Run ``fmu_plant`` with ``args``, which it must refuse; return (status, output)."""
+    proc = subprocess.run([installed('fmu_plant'), '--ros-args', *args], capture_output=True,
+                          text=True, timeout=60)
+    return proc.returncode, proc.stdout + proc.stderr
+
+
+def _started(args):
+    """Start ``fmu_plant`` with ``args``, stop it after its start-up line; return (status, log)."""
     proc = subprocess.Popen([installed('fmu_plant'), '--ros-args', *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        out, err = proc.communicate(timeout=4)
-    except subprocess.TimeoutExpired:
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=30)
-    return proc.returncode, out + err
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        if ' plant: integrator ' in line:
+            break
+    proc.send_signal(signal.SIGINT)
+    rest, _ = proc.communicate(timeout=30)
+    return proc.returncode, ''.join(lines) + rest
 
 
 BAD = {
@@ -166,13 +182,14 @@ BAD = {
 @pytest.fixture(scope='module')
 def started(fmus):
     """Start the executable once per case, in parallel: each bad FMU, none, and two good ones."""
-    cases = {name: ['-p', f'fmu_path:={fmus[name]}'] for name in BAD}
-    cases['none'] = []
-    cases['bad_area'] = ['-p', f"fmu_path:={fmus['tank_me']}", '-p', 'area:=0.0']
-    cases['tank_me'] = ['-p', f"fmu_path:={fmus['tank_me']}"]
-    cases['tank_cs'] = ['-p', f"fmu_path:={fmus['tank_cs']}"]
+    cases = {name: (_refused, ['-p', f'fmu_path:={fmus[name]}']) for name in BAD}
+    cases['none'] = (_refused, [])
+    cases['bad_area'] = (_refused, ['-p', f"fmu_path:={fmus['tank_me']}", '-p', 'area:=0.0'])
+    cases['tank_me'] = (_started, ['-p', f"fmu_path:={fmus['tank_me']}"])
+    cases['tank_cs'] = (_started, ['-p', f"fmu_path:={fmus['tank_cs']}"])
     with ThreadPoolExecutor(max_workers=3) as pool:
-        return dict(zip(cases, pool.map(_start, cases.values())))
+        futures = {name: pool.submit(*case) for name, case in cases.items()}
+        return {name: future.result() for name, future in futures.items()}
 
 
 @pytest.mark.parametrize('name', [*BAD, 'none', 'bad_area'])

@@ -461,7 +461,11 @@ def test_unknown_parameter_lists_known(plant):
         make_model(plant, {'no_such_parameter': 1.0})
 
 
-@pytest.mark.parametrize('plant', sorted(MODELS))
+#: Plants that build from their defaults alone (``fmu`` needs a file: test_fmu.py).
+BUILT_IN = sorted(name for name in MODELS if name != 'fmu')
+
+
+@pytest.mark.parametrize('plant', BUILT_IN)
 def test_defaults_build_and_are_consistent(plant):
     """Every model builds from its defaults with matching dimensions and finite values."""
     model = make_model(plant)

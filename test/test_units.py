@@ -36,8 +36,9 @@ EXPECTED = {
 _BASE = {'kg': {'kg': 1}, 'm': {'m': 1}, 's': {'s': 1}, 'rad': {'rad': 1}, '1': {},
          'N': {'kg': 1, 'm': 1, 's': -2}}
 
-#: Plants with fixed names (``lti`` takes its names, and no units, from its parameters).
-PLANTS = sorted(name for name in MODELS if name != 'lti')
+#: Plants with fixed names (``lti`` takes its names, and no units, from its parameters;
+#: ``fmu`` from its file, checked in test_fmu.py).
+PLANTS = sorted(name for name in MODELS if name not in ('lti', 'fmu'))
 
 
 def _dimension(unit, power=1):

@@ -56,9 +56,10 @@ IGNORED = tuple(name for name in plant_settings.DEFAULTS if name not in RUN_SETT
     + ('use_sim_time',)
 
 
-def _settings():
+def _settings(plant, values):
     """Return the specs of the run settings: the node's, the policy with ``exact`` too."""
-    specs = {name: plant_settings.SPECS[name] for name in RUN_SETTINGS}
+    node = {spec.name: spec for spec in plant_settings.node_parameters(plant, values)}
+    specs = {name: node[name] for name in RUN_SETTINGS}
     specs['input_policy'] = dataclasses.replace(
         specs['input_policy'], default=DEFAULTS['input_policy'], choices=POLICY_NAMES)
     return specs
@@ -105,8 +106,9 @@ def resolve_values(plant, params_file, sets, specs, flags):
 
     Precedence, lowest first: the specs' defaults, the params file (the
     block of node ``PLANT_plant`` or ``PLANT``), ``--set``, then the flags.
-    ``specs`` are the settings the command runs with, by name, and ``flags``
-    their flag values (None: not given); every other plant node setting given
+    ``specs`` are the settings the command runs with, by name (or a function
+    of the values given returning them: a plant's defaults may depend on its
+    values), and ``flags`` their flag values (None: not given); every other plant node setting given
     is checked as the node checks it and returned in ``settings`` too;
     ``use_sim_time`` and ``qos_overrides.*`` are dropped.  The rest are the
     model's parameters, for the model to judge.
@@ -123,6 +125,8 @@ def resolve_values(plant, params_file, sets, specs, flags):
     for text in sets:
         name, value = parse_set(text)
         values[name] = value
+    if callable(specs):
+        specs = specs(values)
     settings = {}
     for name, spec in specs.items():
         value = values.pop(name, spec.default)
@@ -152,8 +156,8 @@ def resolve(args):
     """
     flags = {'integrator': args.integrator, 'step_size': args.step_size,
              'input_policy': args.input_policy, 'allow_unstable': args.allow_unstable}
-    values, settings = resolve_values(args.plant, args.params_file, args.set, _settings(),
-                                      flags)
+    values, settings = resolve_values(args.plant, args.params_file, args.set,
+                                      lambda given: _settings(args.plant, given), flags)
     settings['duration'] = DURATION.validate(
         DURATION.default if args.duration is None else args.duration)
     return args.plant, values, settings
@@ -225,6 +229,11 @@ def prepare(args):
             f'ends at the last step before it, t = {frames * step:.10g} s')
     if setup.warning:
         warnings.append(setup.warning)
+    stop = setup.model.stop_time
+    if stop is not None and whole_frames(stop, step)[0] < frames:
+        warnings.append(f"the model stops at its stop time, t = {stop:g} s (an FMU's "
+                        'DefaultExperiment stopTime): the run ends there, before the '
+                        f'duration {duration:g} s')
     return {'model': setup.model, 'integrator': setup.integrator,
             'policy': settings['input_policy'], 'step_size': step, 'duration': duration,
             'inputs': signals, 'warnings': warnings}

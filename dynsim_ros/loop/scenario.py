@@ -316,7 +316,7 @@ def _check_bare_keys(path, blocks, names, namespace):
 def _known_keys(role, values, plant):
     """Return the parameter names a node of ``role`` has (for ``values``)."""
     if role == 'plant':
-        specs = plant_settings.all_parameters(plant)
+        specs = plant_settings.all_parameters(plant, values)
     elif role == 'sensor':
         specs = sensor_settings.all_parameters()
     elif role == 'controller':
@@ -462,9 +462,8 @@ def load_scenario(name, params_files=(), duration=None, path=None):
 def _check_wiring(scenario):
     """Check the scenario's names against the plant model and its sample times."""
     try:
-        model = MODELS[scenario.plant](**{
-            k: v for k, v in scenario.params['plant'].items()
-            if k in {p.name for p in MODELS[scenario.plant].parameters}})
+        model = MODELS[scenario.plant](**plant_settings.model_values(
+            scenario.plant, scenario.params['plant']))
     except ValueError as err:
         raise ScenarioError(f'plant {scenario.plant}: {err}') from None
     inputs = tuple(model.input_names)

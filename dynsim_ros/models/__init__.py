@@ -10,12 +10,13 @@ given a wrong one.
 
 from dynsim_ros.models.aircraft_pitch import AircraftPitch
 from dynsim_ros.models.base import Model
+from dynsim_ros.models.fmu import FMUModel
 from dynsim_ros.models.lti import LTI
 from dynsim_ros.models.table import Table
 from dynsim_ros.models.tank import Tank
 from dynsim_ros.models.two_tank import TwoTank
 
-MODELS = {cls.name: cls for cls in (Tank, TwoTank, Table, AircraftPitch, LTI)}
+MODELS = {cls.name: cls for cls in (Tank, TwoTank, Table, AircraftPitch, LTI, FMUModel)}
 
 __all__ = ['MODELS', 'Model', 'make_model', 'model_class']
 

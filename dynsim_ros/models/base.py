@@ -81,6 +81,16 @@ class Model:
         """
         return tuple(cls.parameters)
 
+    @classmethod
+    def setting_defaults(cls, values=None):
+        """
+        Return the plant node settings this model prefers by default, by name.
+
+        Default: none (the node's own defaults).  A Co-Simulation FMU prefers
+        the integrator ``fmu_cosimulation``.
+        """
+        return {}
+
     def configure(self):
         """Derive internal quantities from ``self.params``; may raise ParameterError."""
 

@@ -38,6 +38,9 @@ PARAMETER_KINDS = {'Real': 'float', 'Integer': 'int', 'Enumeration': 'int', 'Boo
 #: Interfaces of the FMI standard, in the order one is chosen when an FMU has both.
 INTERFACES = ('ModelExchange', 'CoSimulation')
 
+#: The FMU's log messages kept, and shown in a message about a failure.
+MESSAGES_KEPT, MESSAGES_SHOWN = 20, 3
+
 #: Name of the integrator that lets a Co-Simulation FMU step itself.
 COSIMULATION_INTEGRATOR = 'fmu_cosimulation'
 
@@ -265,6 +268,33 @@ def _refs(refs):
     return (ctypes.c_uint * len(refs))(*refs)
 
 
+def _callbacks(messages):
+    """
+    Return FMI 2.0 callbacks whose logger keeps the FMU's messages in ``messages``.
+
+    fmpy's native proxy formats the logger's variadic arguments; only the
+    last ``MESSAGES_KEPT`` messages are kept.
+    """
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+    def logger(component, instance, status, category, message):
+        messages.append(' '.join(message.decode('utf-8', 'replace').split()))
+        del messages[:-MESSAGES_KEPT]
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    try:
+        from fmpy.logging import addLoggerProxy
+        addLoggerProxy(ctypes.byref(callbacks))
+    except (ImportError, OSError, AttributeError):
+        pass  # no proxy for this platform: messages arrive unformatted
+    return callbacks
+
+
 def _free(fmu):
     """Terminate and free an FMU instance (finaliser; never raises)."""
     try:
@@ -296,6 +326,15 @@ class FMUModel(Model):
         if path == FMU_PATH.default:
             return cls.parameters
         return cls.parameters + describe(FMU_PATH.validate(path)).parameters
+
+    @classmethod
+    def setting_defaults(cls, values=None):
+        """Return ``integrator: fmu_cosimulation`` for a Co-Simulation FMU, else nothing."""
+        path = (values or {}).get(FMU_PATH.name, FMU_PATH.default)
+        if path != FMU_PATH.default and describe(FMU_PATH.validate(path)).interface == \
+                'CoSimulation':
+            return {'integrator': COSIMULATION_INTEGRATOR}
+        return {}
 
     def configure(self):
         """Read the FMU, instantiate and initialise it with the parameter values."""
@@ -331,10 +370,13 @@ class FMUModel(Model):
                        modelIdentifier=desc.identifier, instanceName='dynsim_ros')
         except Exception as err:  # noqa: B902 - fmpy raises plain Exceptions
             raise _bad(desc.path, f'an FMU whose binary loads ({_one_line(err)})') from None
+        self._messages = []
+        self._callbacks = _callbacks(self._messages)
         try:
-            fmu.instantiate()
+            fmu.instantiate(callbacks=self._callbacks)
         except Exception:  # noqa: B902 - fmpy raises plain Exceptions
-            raise _bad(desc.path, 'an FMU that instantiates; fmi2Instantiate failed') from None
+            raise _bad(desc.path, 'an FMU that instantiates; fmi2Instantiate failed'
+                       + self._said()) from None
         weakref.finalize(self, _free, fmu)
         return fmu
 
@@ -371,7 +413,7 @@ class FMUModel(Model):
         except Exception as err:  # noqa: B902 - fmpy raises plain Exceptions
             values = ', '.join(f'{n} = {self.params[n]!r}' for n in desc.parameter_refs)
             raise _bad(desc.path, 'an FMU that initialises with its parameters ('
-                       f'{values or "none"}); {_one_line(err)}') from None
+                       f'{values or "none"}); {_one_line(err)}{self._said()}') from None
         return np.array(self._x_buf[:], dtype=float)
 
     def _set(self, t, x, u):
@@ -413,15 +455,20 @@ class FMUModel(Model):
         self._call(self._fmu.doStep, self.description.start_time + float(t), float(h))
         return np.zeros(0)
 
-    @staticmethod
-    def _call(function, *args):
+    def _said(self):
+        """Return what the FMU logged last (for a message), or ``''``."""
+        said = self._messages[-MESSAGES_SHOWN:]
+        self._messages.clear()
+        return '; the FMU says: ' + ' / '.join(said) if said else ''
+
+    def _call(self, function, *args):
         """Call into the FMU; a failed FMI call is a ValueError saying which."""
         try:
             return function(*args)
         except ValueError:
             raise
         except Exception as err:  # noqa: B902 - fmpy raises plain Exceptions
-            raise ValueError(f'the FMU failed: {_one_line(err)}') from None
+            raise ValueError(f'the FMU failed: {_one_line(err)}{self._said()}') from None
 
     def initial_state(self):
         """Return the initial state (Co-Simulation: reset and re-initialise the FMU first)."""
@@ -471,4 +518,4 @@ class FMUModel(Model):
 
 def _one_line(err):
     """Return an exception's text on one line."""
-    return ' '.join(str(err).split()) or type(err).__name__
+    return ' '.join(str(err).split()).rstrip('.') or type(err).__name__

@@ -21,7 +21,8 @@ from dynsim_ros.nodes.common import (
 from dynsim_ros.nodes.diagnostics import StatusPublisher
 from dynsim_ros.runtime.diagnostics import input_key, NOT_AVAILABLE, PLANT, PlantKeys
 from dynsim_ros.runtime.input_stream import InputStream
-from dynsim_ros.runtime.plant_health import assess, FAULT, PAUSED, RUNNING, WAITING
+from dynsim_ros.runtime.plant_health import (
+    assess, FAULT, FINISHED, PAUSED, RUNNING, WAITING)
 from dynsim_ros.runtime.scheduling import FrameScheduler
 from dynsim_ros.runtime.timing_stats import TimingStats
 from dynsim_ros.settings.paramfile import ParamFileError, read_blocks
@@ -54,6 +55,14 @@ def _labelled(model, names):
     return ', '.join(f'{n} [{model.unit(n)}]' if model.unit(n) else n for n in names)
 
 
+def _stepping(model):
+    """Return what the start-up line adds about a model that steps itself, else ``''``."""
+    if not model.cosimulation:
+        return ''
+    return ('; the model is a Co-Simulation FMU: one fmi2DoStep of the step per frame, '
+            'inputs held over the frame, its own solver inside')
+
+
 class PlantNode(Node):
     """
     Step one plant model in real time and publish its states and outputs.
@@ -84,9 +93,12 @@ class PlantNode(Node):
         self._plant = plant
         self._cls = cls
         self._sim = None
-        specs = all_parameters(plant)
         self._apply_bare_key_files(kwargs.get('cli_args'),
                                    kwargs.get('use_global_arguments', True))
+        # The values given decide the parameters of some plants (an fmu's
+        # come from the file its fmu_path names).
+        specs = all_parameters(plant, {name: param.value for name, param
+                                       in self._parameter_overrides.items()})
         self._params = ParameterBinding(self, specs, check=self._check,
                                         on_change=self._on_change)
         refuse_unknown_overrides(self, f'the {plant} plant node')
@@ -104,6 +116,7 @@ class PlantNode(Node):
             self._input_names, [setup.model.input_range(n) for n in self._input_names],
             values['failsafe_inputs'], round(values['input_timeout'] * 1e9))
         self._fault = None
+        self._finished = False
         self._window_running = False
         self._stale = set()
         self._ever_started = False
@@ -176,7 +189,8 @@ class PlantNode(Node):
             f"{self._params['input_policy']}, step {self._h:g} s, stability margin "
             f"{r.margin:.3g}, root error {NOT_AVAILABLE if e is None else f'{e:.3g}'}; "
             f'inputs {_labelled(self._sim.model, self._input_names)}; '
-            f'publishing {_labelled(self._sim.model, self._topics)} and state')
+            f'publishing {_labelled(self._sim.model, self._topics)} and state'
+            + _stepping(self._sim.model))
         if not r.stable:
             self.get_logger().warn(r.message + UNSTABLE_NOTE)
 
@@ -210,7 +224,7 @@ class PlantNode(Node):
         """Apply an accepted run-time change from the next step computed on."""
         values = self._params.values
         setup = self._build(values)
-        model_names = {p.name for p in self._cls.parameters}
+        model_names = {p.name for p in self._sim.model.parameters}
         self._sim.replace(
             model=setup.model if model_names & set(changed) else None,
             integrator=setup.integrator if 'integrator' in changed else None,
@@ -283,7 +297,7 @@ class PlantNode(Node):
     def _tick(self):
         """Timer / clock wake-up: run every frame due now."""
         sched = self._scheduler
-        if sched.paused:
+        if sched.paused or self._finished:
             return
         now = self._now()
         if now == 0 and self._sim_time():
@@ -302,9 +316,13 @@ class PlantNode(Node):
                 f'({sched.max_catch_up}); slipped {due.dropped} frames',
                 throttle_duration_sec=WARN_PERIOD)
         self._stats.record_due(due)
+        end = self._sim.end_frame
         for n in due.frames:
+            if end is not None and n > end:
+                self._finish()
+                return
             self._run_frame(n)
-        if self._fault is None and self._sim.n < sched.next_frame:
+        if self._fault is None and self._sim.n < sched.next_frame and not self._sim.finished:
             ready = sched.stamp(self._sim.n) + round(max(self._sim.sample_times(), default=0.0)
                                                      * self._h_ns)
             if ready <= now:
@@ -379,6 +397,13 @@ class PlantNode(Node):
         """Return ``name = value`` pairs as text."""
         return ', '.join(f'{k} = {float(v):g}' for k, v in zip(names, values))
 
+    def _finish(self):
+        """Stop at the model's stop time: no more frames until reset (mode ``finished``)."""
+        self._finished = True
+        self.get_logger().info(
+            f'reached the stop time of the model, t = {self._sim.model.stop_time:g} s: the '
+            'plant stops advancing (mode finished; reset starts it again)')
+
     def _set_fault(self, reason):
         """Enter the fault state (logged once)."""
         if self._fault is None:
@@ -391,6 +416,7 @@ class PlantNode(Node):
         """Reset service: initial state, histories cleared, time re-anchored."""
         self._sim.reset()
         self._fault = None
+        self._finished = False
         self._scheduler.restart(0)
         self._stats.restart_window()
         self._window_running = False
@@ -426,11 +452,19 @@ class PlantNode(Node):
         """Return the plant's mode."""
         if self._fault is not None:
             return FAULT
+        if self._finished:
+            return FINISHED
         if self._scheduler.paused:
             return PAUSED
         if not self._scheduler.started:
             return WAITING
         return RUNNING
+
+    def _last_frame(self):
+        """Return the index of the last frame published (run), 0 before the first."""
+        last = max(self._scheduler.next_frame - 1, 0)
+        end = self._sim.end_frame
+        return last if end is None else min(last, end)
 
     def health(self):
         """
@@ -468,7 +502,7 @@ class PlantNode(Node):
         k = PlantKeys
         values = [
             (k.PLANT, self._plant), (k.MODE, mode),
-            (k.SIMULATED_TIME, max(sched.next_frame - 1, 0) * self._h),
+            (k.SIMULATED_TIME, self._last_frame() * self._h),
             (k.INTEGRATOR, self._params['integrator']),
             (k.INPUT_POLICY, self._params['input_policy']),
             (k.STEP_SIZE, self._h), (k.MAX_STABLE_STEP, float(r.max_step)),

@@ -14,6 +14,7 @@ message, with these thresholds (the levels of
   behind and dropped frames) in the last monitoring window; or the clock
   went backwards in it; or, while running for the whole window, the
   real-time factor was off 1 by more than ``RTF_TOLERANCE``.
+- ``OK`` when finished (the model's stop time is reached; nothing runs).
 - ``OK`` otherwise: running, paused or waiting for the clock; physical
   notes of the model (a tank empty or at its rim) are added to the
   message but do not raise the level.
@@ -26,6 +27,8 @@ RTF_TOLERANCE = 0.05
 
 #: The plant's modes as reported.
 RUNNING, PAUSED, WAITING, FAULT = 'running', 'paused', 'waiting for clock', 'fault'
+#: The mode of a plant that reached its model's stop time (an FMU's stopTime).
+FINISHED = 'finished'
 
 
 def assess(mode, fault=None, stale=(), window=None, window_running=False, notes=()):
@@ -35,7 +38,7 @@ def assess(mode, fault=None, stale=(), window=None, window_running=False, notes=
     Parameters
     ----------
     mode : str
-        ``RUNNING``, ``PAUSED``, ``WAITING`` or ``FAULT``.
+        ``RUNNING``, ``PAUSED``, ``WAITING``, ``FINISHED`` or ``FAULT``.
     fault : str, optional
         Why the plant is in its fault state.
     stale : sequence of str
@@ -51,6 +54,8 @@ def assess(mode, fault=None, stale=(), window=None, window_running=False, notes=
     """
     if fault is not None or mode == FAULT:
         return ERROR, f'fault: {fault or "unknown"}; call reset'
+    if mode == FINISHED:
+        return OK, 'finished: reached the stop time of the model; call reset to run again'
     reasons = list(stale)
     if window is not None:
         if window.slips:

@@ -6,6 +6,8 @@ reader, ``simulate`` and the loops import them, so each name, default and
 bound is written here only.
 """
 
+import dataclasses
+
 from dynsim_ros.models import model_class
 from dynsim_ros.numerics.integrators import INTEGRATORS
 from dynsim_ros.numerics.policies import STREAM_POLICIES
@@ -48,17 +50,66 @@ def executable(plant):
     return f'{plant}_plant'
 
 
-def all_parameters(plant):
+def node_parameters(plant, values=None):
     """
-    Return every parameter the node of ``plant`` declares: the model's, then the node's.
+    Return the node settings of ``plant``: ``NODE_PARAMETERS`` with the model's defaults.
+
+    A model may prefer other defaults for the values given
+    (:meth:`dynsim_ros.models.base.Model.setting_defaults`: a Co-Simulation
+    FMU's integrator is ``fmu_cosimulation``).
 
     Raises
     ------
     ValueError
-        For an unknown plant; the message lists the valid ones.
+        For an unknown plant, or values the model's preference depends on
+        that are not allowed (a ParameterError).
 
     """
-    return tuple(model_class(plant).parameters) + NODE_PARAMETERS
+    preferred = model_class(plant).setting_defaults(values)
+    return tuple(dataclasses.replace(spec, default=preferred[spec.name])
+                 if spec.name in preferred else spec for spec in NODE_PARAMETERS)
+
+
+def model_parameters(plant, values=None):
+    """
+    Return the model's parameters for ``values`` (an ``fmu``'s depend on ``fmu_path``).
+
+    Raises
+    ------
+    ValueError
+        For an unknown plant, values the parameters depend on that are not
+        allowed (a ParameterError, e.g. a bad FMU), or a model parameter with
+        the name of a node setting.
+
+    """
+    specs = tuple(model_class(plant).parameter_specs(values))
+    for spec in specs:
+        if spec.name in SPECS:
+            raise ValueError(f"the {plant} plant's parameter '{spec.name}' has the name of a "
+                             f"node setting ({', '.join(SPECS)}); rename it in the model")
+    return specs
+
+
+def all_parameters(plant, values=None):
+    """
+    Return every parameter the node of ``plant`` declares: the model's, then the node's.
+
+    ``values`` are the values given so far; the ``fmu`` plant's parameters and
+    defaults depend on its ``fmu_path`` among them.
+
+    Raises
+    ------
+    ValueError
+        See :func:`model_parameters` and :func:`node_parameters`.
+
+    """
+    return model_parameters(plant, values) + node_parameters(plant, values)
+
+
+def model_values(plant, values):
+    """Return those of ``values`` that are the model's own parameters."""
+    names = {spec.name for spec in model_parameters(plant, values)}
+    return {k: v for k, v in values.items() if k in names}
 
 
 def validate(plant, values):
@@ -71,4 +122,4 @@ def validate(plant, values):
         For an unknown name or a value that is not allowed.
 
     """
-    return validate_all(all_parameters(plant), values)
+    return validate_all(all_parameters(plant, values), values)

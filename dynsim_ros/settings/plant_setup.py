@@ -27,7 +27,7 @@ from dynsim_ros.numerics.integrators.stability import check_step
 from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.simulation import Simulation
 from dynsim_ros.settings.params import ParameterError
-from dynsim_ros.settings.plant import DEFAULTS, RESERVED_NAMES
+from dynsim_ros.settings.plant import DEFAULTS, node_parameters, RESERVED_NAMES
 import numpy as np
 
 #: Appended to the stability message when an unstable step runs anyway.
@@ -153,7 +153,8 @@ def setup_plant(plant, values, inputs=None):
         PolicyError or StabilityError whose message says why.
 
     """
-    settings = {name: values.get(name, default) for name, default in DEFAULTS.items()}
+    settings = {spec.name: values.get(spec.name, spec.default)
+                for spec in node_parameters(plant, values)}
     model = make_model(plant, {k: v for k, v in values.items() if k not in DEFAULTS})
     u = None if inputs is None else inputs(model)
     check_names(model)
