@@ -170,3 +170,36 @@ def test_the_stop_time_ends_a_run_at_its_last_frame(fmus, variant, integrator):
         sim.advance(lambda c: [0.001])
     sim.reset()
     assert not sim.finished
+
+
+def _scenario_file(tmp_path, plant, extra):
+    """Write the shipped tank scenario with ``plant`` and extra plant parameters; return it."""
+    import yaml
+    from dynsim_ros.loop.scenario import config_path
+    data = yaml.safe_load(config_path('tank').read_text())
+    block = data['/tank/tank']['ros__parameters']
+    for name in ('outflow_model', 'max_level'):  # the FMU tank has neither
+        block.pop(name)
+    block.update(extra)
+    data['dynsim_loop']['ros__parameters']['plant'] = plant
+    data[f'/tank/{plant}'] = data.pop('/tank/tank')
+    path = tmp_path / f'{plant}.yaml'
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+def test_a_loop_scenario_with_plant_fmu_runs_as_with_the_builtin_tank(fmus, tmp_path):
+    from dynsim_ros.loop import offline
+    from dynsim_ros.loop.scenario import load_scenario, ScenarioError
+    fmu = load_scenario('tank', path=_scenario_file(tmp_path, 'fmu',
+                                                    {'fmu_path': fmus['tank_me']}))
+    tank = load_scenario('tank', path=_scenario_file(tmp_path, 'tank', {}))
+    assert fmu.plant == 'fmu' and fmu.unit('level') == 'm'
+    a, b = offline.run(fmu), offline.run(tank)
+    assert len(a.output.t) == len(b.output.t) > 1000
+    assert np.max(np.abs(a.output.v - b.output.v)) <= TOL
+    assert np.max(np.abs(a.command.v - b.command.v)) <= TOL
+    assert a.output.v.max() > 0.19  # the level reached the setpoint
+    with pytest.raises(ScenarioError, match="plant fmu: parameter 'fmu_path'"):
+        load_scenario('tank', path=_scenario_file(tmp_path, 'fmu',
+                                                  {'fmu_path': fmus['no_binary']}))

@@ -316,7 +316,10 @@ def _check_bare_keys(path, blocks, names, namespace):
 def _known_keys(role, values, plant):
     """Return the parameter names a node of ``role`` has (for ``values``)."""
     if role == 'plant':
-        specs = plant_settings.all_parameters(plant, values)
+        try:
+            specs = plant_settings.all_parameters(plant, values)
+        except ValueError as err:
+            raise ScenarioError(f'plant {plant}: {err}') from None
     elif role == 'sensor':
         specs = sensor_settings.all_parameters()
     elif role == 'controller':
