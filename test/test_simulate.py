@@ -114,9 +114,10 @@ def test_header_and_rows(plant, header):
 
 
 @pytest.mark.parametrize('plant', PLANTS)
-def test_every_plant_runs_with_defaults(plant):
-    """Each plant runs with its defaults; states first, no output repeated."""
-    text = simulate(plant, '--duration', '0.1').stdout
+def test_every_plant_runs_with_defaults(plant, fmus):
+    """Each plant runs with its defaults (``fmu``: with a file); states first, no repeats."""
+    file = ('--set', f"fmu_path={fmus['tank_me']}") if plant == 'fmu' else ()
+    text = simulate(plant, '--duration', '0.1', *file).stdout
     header, rows = table(text)
     assert header[0] == 't' and len(set(header)) == len(header)
     assert len(rows) == 11 and all(len(row) == len(header) for row in rows)
