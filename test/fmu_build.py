@@ -41,12 +41,14 @@ VARIANTS = {
                                 'INFLOW_VARIABILITY': 'discrete'}),
     'event_indicator': ('plain', {'EVENT_INDICATORS': '1'}),
     'time_event': ('time_event', {}),
+    'step_event': ('step_event', {}),
     'wrong_guid': ('plain', {'GUID': '{00000000-0000-0000-0000-000000000000}'}),
     'no_binary': (None, {}),
 }
 
 #: Extra compiler flags of each binary.
-BINARIES = {'plain': [], 'time_event': ['-DNEXT_EVENT_TIME=1.0']}
+BINARIES = {'plain': [], 'time_event': ['-DNEXT_EVENT_TIME=1.0'],
+            'step_event': ['-DSTEP_EVENT_LEVEL=1.25']}
 
 
 def model_description(**fields):

@@ -83,6 +83,14 @@ def test_names_map_to_ros_names_by_the_documented_rule(fmus):
     assert fmu.unit('tank_level') == 'm'
 
 
+def test_a_step_event_at_run_time_is_an_error_not_integrated_across(fmus):
+    fmu = FMUModel(fmu_path=fmus['step_event'])  # asks for event mode above 1.25 m
+    with pytest.raises(ValueError, match='enter event mode'):
+        run(fmu, 'rk4', 'hold', 1.0, 200.0, {'inflow': Signal('const:0.01')})
+    t, x, _ = run(fmu, 'rk4', 'hold', 1.0, 20.0, {'inflow': Signal('const:0.0')})
+    assert len(t) == 21 and x[-1, 0] < 1.2192  # draining: no event
+
+
 def _refused(path, **values):
     with pytest.raises(ParameterError) as info:
         FMUModel(fmu_path=path, **values)

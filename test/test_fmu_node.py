@@ -118,6 +118,33 @@ def test_a_tunable_parameter_change_applies_at_the_next_step_computed(fmus):
         harness.close()
 
 
+def test_cosimulation_parameters_are_read_only_at_run_time(fmus):
+    """The state of a Co-Simulation FMU lives in its instance: no parameter changes."""
+    harness = Harness('fmu', {'fmu_path': fmus['tank_cs'], 'step_size': H})
+    try:
+        result = harness.node.set_parameters([Parameter('area', value=0.02)])[0]
+        assert not result.successful
+        assert dict(harness.node.health()[2])['integrator'] == 'fmu_cosimulation'
+    finally:
+        harness.close()
+
+
+def test_a_step_event_puts_the_node_in_its_fault_state(fmus):
+    """The FMU asks for event mode once the level passes 1.25 m: fault, ERROR, no more frames."""
+    harness = Harness('fmu', {'fmu_path': fmus['step_event'], 'step_size': 1.0})
+    try:
+        harness.set_input('inflow', 0.01)
+        for k in range(3):
+            harness.frame(T0 + k * 1_000_000_000)
+        harness.set_clock(T0 + 6 * 1_000_000_000)
+        harness.spin_until(lambda: harness.node.health()[0] == 2, what='the fault')
+        level, message, values = harness.node.health()
+        assert 'enter event mode' in message and dict(values)['mode'] == 'fault'
+        assert max(harness.positions())[0] < 1.25 + 0.011  # nothing published past the event
+    finally:
+        harness.close()
+
+
 def test_the_stop_time_ends_the_plant_in_mode_finished(fmus):
     """A stopTime of 0.5 s: frames 0..10 at 0.05 s, then none, mode finished; reset restarts."""
     harness = Harness('fmu', {'fmu_path': fmus['tank_me_stop'], 'step_size': H})

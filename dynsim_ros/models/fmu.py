@@ -500,6 +500,8 @@ class FMUModel(Model):
         """
         if self.cosimulation:
             return np.zeros((0, 0)), np.zeros((0, self._nu))
+        if not self._nx:
+            return np.zeros((0, 0)), np.zeros((0, self._nu))
         if not self.description.directional:
             return super().linearize(x, u, t)
         x = self._x0 if x is None else np.asarray(x, float)

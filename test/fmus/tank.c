@@ -10,7 +10,8 @@
  * both give the same doubles.
  *
  * Compile-time options (-D):
- *   NEXT_EVENT_TIME=<s>  announce a time event at <s> after initialisation.
+ *   NEXT_EVENT_TIME=<s>  announce a time event at <s> after initialisation;
+ *   STEP_EVENT_LEVEL=<m> ask for event mode after a step that ends above <m>.
  */
 
 #include <math.h>
@@ -226,6 +227,10 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSet,
     (void)c; (void)noSet;
     *enterEventMode = fmi2False;
     *terminate = fmi2False;
+#ifdef STEP_EVENT_LEVEL
+    if (((Tank *)c)->r[LEVEL] > STEP_EVENT_LEVEL)
+        *enterEventMode = fmi2True;
+#endif
     return fmi2OK;
 }
 
