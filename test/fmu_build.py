@@ -23,7 +23,7 @@ CS = '<CoSimulation modelIdentifier="tank" canHandleVariableCommunicationStepSiz
 #: Fields of ``tank.xml`` that every variant starts from.
 BASE = {'GUID': GUID, 'EVENT_INDICATORS': '0', 'INTERFACES': ME.format(dd='true'),
         'DEFAULT_EXPERIMENT': '<DefaultExperiment startTime="0"/>',
-        'LEVEL': 'level', 'INFLOW': 'inflow', 'INFLOW_TYPE': 'Real',
+        'LEVEL': 'level', 'INFLOW': 'inflow', 'AREA': 'area', 'INFLOW_TYPE': 'Real',
         'INFLOW_VARIABILITY': 'continuous', 'INFLOW_ATTRIBUTES': 'unit="m3/s" min="0"'}
 
 #: Variant name -> (binary, fields that differ from BASE).
@@ -37,6 +37,7 @@ VARIANTS = {
                                '<DefaultExperiment startTime="0" stopTime="0.5"/>'}),
     'dotted': ('plain', {'LEVEL': 'tank.level', 'INFLOW': 'tank.in flow[1]'}),
     'collision': ('plain', {'INFLOW': 'outflow_'}),
+    'setting_name': ('plain', {'AREA': 'step.size'}),
     'integer_input': ('plain', {'INFLOW_TYPE': 'Integer', 'INFLOW_ATTRIBUTES': 'min="0"',
                                 'INFLOW_VARIABILITY': 'discrete'}),
     'event_indicator': ('plain', {'EVENT_INDICATORS': '1'}),

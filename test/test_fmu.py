@@ -115,6 +115,14 @@ def test_bad_fmus_get_one_clear_message(fmus, variant, words):
     assert '\n' not in message
 
 
+def test_a_parameter_named_like_a_node_setting_is_refused(fmus):
+    from dynsim_ros.settings.plant import all_parameters
+    assert [p.name for p in FMUModel.parameter_specs({'fmu_path': fmus['setting_name']})][
+        1] == 'step_size'
+    with pytest.raises(ValueError, match="parameter 'step_size' has the name of a node setting"):
+        all_parameters('fmu', {'fmu_path': fmus['setting_name']})
+
+
 def test_an_empty_path_is_refused():
     assert 'the path of an FMU file' in _refused('')
 
@@ -133,7 +141,7 @@ def test_cosimulation_fmu_steps_itself_once_per_frame(fmus):
     fmu = FMUModel(fmu_path=fmus['tank_cs'], area=1.5)
     assert fmu.cosimulation and fmu.state_names == ()
     assert fmu.output_names == ('level', 'outflow', 'spill')
-    assert all(p.read_only for p in fmu.parameters)
+    assert [p.name for p in fmu.parameters if p.read_only] == ['fmu_path', 'initial_level']
     # Its doStep is the exact solution for a held inflow: as zoh on the tank.
     t_c, _, y_c = run(fmu, 'fmu_cosimulation', 'hold', 0.05, 8.0, _inputs())
     _, _, y_z = run(Tank(area=1.5), 'zoh', 'hold', 0.05, 8.0, _inputs())

@@ -118,13 +118,33 @@ def test_a_tunable_parameter_change_applies_at_the_next_step_computed(fmus):
         harness.close()
 
 
-def test_cosimulation_parameters_are_read_only_at_run_time(fmus):
-    """The state of a Co-Simulation FMU lives in its instance: no parameter changes."""
-    harness = Harness('fmu', {'fmu_path': fmus['tank_cs'], 'step_size': H})
+def test_a_cosimulation_parameter_change_applies_to_the_running_fmu(fmus):
+    """``area`` set on the running instance after frame 10 (its state stays): zoh reference."""
+    harness = Harness('fmu', {'fmu_path': fmus['tank_cs'], 'step_size': H, **TANK})
+    h_ns = round(H * 1e9)
     try:
-        result = harness.node.set_parameters([Parameter('area', value=0.02)])[0]
-        assert not result.successful
         assert dict(harness.node.health()[2])['integrator'] == 'fmu_cosimulation'
+        harness.set_input('inflow', 2e-3)
+        for k in range(11):
+            harness.frame(T0 + k * h_ns)
+        result = harness.node.set_parameters([Parameter('area', value=0.02)])[0]
+        assert result.successful, result.reason
+        assert not harness.node.set_parameters([Parameter('initial_level', value=0.3)])[0] \
+            .successful
+        for k in range(11, 21):
+            harness.frame(T0 + k * h_ns)
+        harness.spin_until(lambda: len(harness.values['level']) >= 21, what='21 levels')
+        got = harness.values['level'][:21]
+        sim = Simulation(Tank(**TANK), make_integrator('zoh'), make_policy('hold'), H)
+        expected = [sim.x[0]]
+        for k in range(20):
+            if k == 11:
+                sim.replace_model(Tank(**{**TANK, 'area': 0.02}))
+            sim.advance(lambda c: [2e-3])
+            expected.append(sim.x[0])
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+        assert harness.reset().success  # resets the FMU, keeps the new area
+        assert harness.node.simulation.model.params['area'] == 0.02
     finally:
         harness.close()
 

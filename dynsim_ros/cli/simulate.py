@@ -53,7 +53,7 @@ DEFAULTS = {**{name: plant_settings.DEFAULTS[name] for name in RUN_SETTINGS},
 #: against the inputs' ranges too), then without effect; ``use_sim_time``
 #: and ``qos_overrides.*`` are ignored.
 IGNORED = tuple(name for name in plant_settings.DEFAULTS if name not in RUN_SETTINGS) \
-    + ('use_sim_time',)
+    + plant_settings.ROS_PARAMETERS
 
 
 def _settings(plant, values):

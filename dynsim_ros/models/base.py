@@ -94,6 +94,16 @@ class Model:
     def configure(self):
         """Derive internal quantities from ``self.params``; may raise ParameterError."""
 
+    def succeed(self, previous):
+        """
+        Return the model to use in place of ``previous`` at a run-time change.
+
+        Default: this one.  A model that keeps state of its own (a
+        Co-Simulation FMU) instead passes its new parameter values to
+        ``previous`` and returns it, so the run continues.
+        """
+        return self
+
     def f(self, t, x, u):
         """Return the state derivative ``dx/dt`` at time ``t`` (seconds)."""
         raise NotImplementedError

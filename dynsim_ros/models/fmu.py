@@ -165,7 +165,7 @@ class FMUDescription:
                 self._unit(outputs[-1][0], variable)
             elif variable.causality == 'parameter' and variable.type in PARAMETER_KINDS:
                 name = claim(variable)
-                parameters.append(self._parameter(name, variable, me))
+                parameters.append(self._parameter(name, variable))
                 refs[name] = (variable.type, variable.valueReference)
         self.inputs, self.outputs = tuple(inputs), tuple(outputs)
         self.parameters, self.parameter_refs = tuple(parameters), refs
@@ -178,7 +178,7 @@ class FMUDescription:
             self.units[name] = unit
 
     @staticmethod
-    def _parameter(name, variable, me):
+    def _parameter(name, variable):
         """Return the plant parameter of an FMU parameter variable."""
         kind = PARAMETER_KINDS[variable.type]
         start = variable.start
@@ -190,9 +190,7 @@ class FMUDescription:
             default = float(start or 0.0)
         low, high = _attribute(variable, 'min'), _attribute(variable, 'max')
         what = variable.description or f"FMU parameter '{variable.name}'"
-        # A Co-Simulation FMU keeps its state inside: a new instance would
-        # start over, so no parameter changes at run time.
-        tunable = variable.variability == 'tunable' and me
+        tunable = variable.variability == 'tunable'
         return Param(name, default, what, kind=kind, unit=_attribute(variable, 'unit') or '',
                      minimum=None if low is None or kind == 'bool' else float(low),
                      maximum=None if high is None or kind == 'bool' else float(high),
@@ -385,14 +383,7 @@ class FMUModel(Model):
         desc, fmu = self.description, self._fmu
         try:
             fmu.setupExperiment(startTime=desc.start_time)
-            for name, (kind, ref) in desc.parameter_refs.items():
-                value = self.params[name]
-                if kind == 'Real':
-                    fmu.setReal([ref], [value])
-                elif kind == 'Boolean':
-                    fmu.setBoolean([ref], [value])
-                else:
-                    fmu.setInteger([ref], [value])
+            self._set_parameters(fmu, desc.parameter_refs)
             fmu.enterInitializationMode()
             fmu.exitInitializationMode()
             if self.cosimulation:
@@ -415,6 +406,37 @@ class FMUModel(Model):
             raise _bad(desc.path, 'an FMU that initialises with its parameters ('
                        f'{values or "none"}); {_one_line(err)}{self._said()}') from None
         return np.array(self._x_buf[:], dtype=float)
+
+    def _set_parameters(self, fmu, names):
+        """Set the FMU parameters ``names`` to this model's values."""
+        refs = self.description.parameter_refs
+        for name in names:
+            kind, ref = refs[name]
+            value = self.params[name]
+            if kind == 'Real':
+                fmu.setReal([ref], [value])
+            elif kind == 'Boolean':
+                fmu.setBoolean([ref], [value])
+            else:
+                fmu.setInteger([ref], [value])
+
+    def succeed(self, previous):
+        """
+        Take over from ``previous`` at a run-time change of parameters.
+
+        Model Exchange: this instance, initialised with the new values (the
+        host holds the state).  Co-Simulation: the FMU's state is inside the
+        running instance, so the changed (tunable) values are set on it and
+        ``previous`` goes on with them.
+        """
+        if (not self.cosimulation or not isinstance(previous, FMUModel)
+                or previous.description is not self.description):
+            return self
+        changed = [n for n in self.description.parameter_refs
+                   if self.params[n] != previous.params[n]]
+        previous._call(self._set_parameters, previous._fmu, changed)
+        previous.params = dict(self.params)
+        return previous
 
     def _set(self, t, x, u):
         """Set time, states and inputs of a Model-Exchange instance."""

@@ -123,12 +123,16 @@ class Simulation:
         The state and the time stay.  The combination in force afterwards is
         checked as a whole (so a model and the only method that can integrate
         it may change together); a new model clears the integrator's history.
+        A new model first takes over from the one in use
+        (:meth:`dynsim_ros.models.base.Model.succeed`).
         """
         model = self.model if model is None else model
         integrator = self.integrator if integrator is None else integrator
         policy = self.policy if policy is None else policy
         integrator.check(model)
         policy.check(integrator)
+        if model is not self.model:
+            model = model.succeed(self.model)
         if model is not self.model:
             integrator.reset()
         self.model, self.integrator, self.policy = model, integrator, policy

@@ -41,6 +41,9 @@ SPECS = {spec.name: spec for spec in NODE_PARAMETERS}
 #: Each node setting's default, by name.
 DEFAULTS = {spec.name: spec.default for spec in NODE_PARAMETERS}
 
+#: Parameters every ROS node has (rclpy declares them); no model parameter may be one.
+ROS_PARAMETERS = ('use_sim_time',)
+
 #: Topic names a state, input or output may not have (the node's own topics).
 RESERVED_NAMES = ('state', 'diagnostics', 'clock', 'rosout', 'parameter_events')
 
@@ -83,10 +86,11 @@ def model_parameters(plant, values=None):
 
     """
     specs = tuple(model_class(plant).parameter_specs(values))
+    reserved = tuple(SPECS) + ROS_PARAMETERS
     for spec in specs:
-        if spec.name in SPECS:
+        if spec.name in reserved:
             raise ValueError(f"the {plant} plant's parameter '{spec.name}' has the name of a "
-                             f"node setting ({', '.join(SPECS)}); rename it in the model")
+                             f"node setting ({', '.join(reserved)}); rename it in the model")
     return specs
 
 

@@ -34,7 +34,7 @@
         variability="continuous" initial="calculated" description="flow over the rim">
       <Real unit="m3/s"/>
     </ScalarVariable>
-    <ScalarVariable name="area" valueReference="5" causality="parameter"
+    <ScalarVariable name="@AREA@" valueReference="5" causality="parameter"
         variability="tunable" initial="exact" description="cross-sectional area">
       <Real unit="m2" start="0.9290304"/>
     </ScalarVariable>
