@@ -19,6 +19,7 @@ SOURCES = pathlib.Path(__file__).resolve().parent / 'fmus'
 GUID = '{8c4e810f-3df3-4a00-8276-176fa3c9f001}'
 ME = '<ModelExchange modelIdentifier="tank" providesDirectionalDerivative="{dd}"/>'
 CS = '<CoSimulation modelIdentifier="tank" canHandleVariableCommunicationStepSize="true"/>'
+ME3 = '<ModelExchange modelIdentifier="tank" providesDirectionalDerivatives="true"/>'
 
 #: Fields of ``tank.xml`` that every variant starts from.
 BASE = {'GUID': GUID, 'EVENT_INDICATORS': '0', 'INTERFACES': ME.format(dd='true'),
@@ -26,7 +27,8 @@ BASE = {'GUID': GUID, 'EVENT_INDICATORS': '0', 'INTERFACES': ME.format(dd='true'
         'LEVEL': 'level', 'INFLOW': 'inflow', 'AREA': 'area', 'INFLOW_TYPE': 'Real',
         'INFLOW_VARIABILITY': 'continuous', 'INFLOW_ATTRIBUTES': 'unit="m3/s" min="0"'}
 
-#: Variant name -> (binary, fields that differ from BASE).
+#: Variant name -> (binary, fields that differ from BASE); the ``fmi3`` binary
+#: goes with the FMI 3.0 description ``tank3.xml``.
 VARIANTS = {
     'tank_me': ('plain', {}),
     'tank_me_fd': ('plain', {'INTERFACES': ME.format(dd='false')}),
@@ -45,27 +47,30 @@ VARIANTS = {
     'step_event': ('step_event', {}),
     'wrong_guid': ('plain', {'GUID': '{00000000-0000-0000-0000-000000000000}'}),
     'no_binary': (None, {}),
+    'tank3_me': ('fmi3', {'INTERFACES': ME3}),
+    'tank3_cs': ('fmi3', {'INTERFACES': CS}),
 }
 
-#: Extra compiler flags of each binary.
-BINARIES = {'plain': [], 'time_event': ['-DNEXT_EVENT_TIME=1.0'],
-            'step_event': ['-DSTEP_EVENT_LEVEL=1.25']}
+#: Sources and extra compiler flags of each binary.
+BINARIES = {'plain': (['tank.c'], []), 'time_event': (['tank.c'], ['-DNEXT_EVENT_TIME=1.0']),
+            'step_event': (['tank.c'], ['-DSTEP_EVENT_LEVEL=1.25']),
+            'fmi3': (['tank3.c', 'tank3_stubs.c'], [])}
 
 
-def model_description(**fields):
-    """Return ``tank.xml`` with its ``@FIELD@`` placeholders filled in."""
-    text = (SOURCES / 'tank.xml').read_text(encoding='utf-8')
+def model_description(template='tank.xml', **fields):
+    """Return ``template`` with its ``@FIELD@`` placeholders filled in."""
+    text = (SOURCES / template).read_text(encoding='utf-8')
     for key, value in {**BASE, **fields}.items():
         text = text.replace(f'@{key}@', value)
     return text
 
 
-def compile_binary(out, flags=()):
-    """Compile the tank into the shared library ``out``."""
+def compile_binary(out, sources, flags=()):
+    """Compile ``sources`` of ``test/fmus/`` into the shared library ``out``."""
     include = os.path.join(os.path.dirname(fmpy.__file__), 'c-code')
     subprocess.run(['gcc', '-shared', '-fPIC', '-O2', '-ffp-contract=off', '-Wall',
                     '-Werror', '-I', include, *flags, '-o', str(out),
-                    str(SOURCES / 'tank.c'), '-lm'], check=True)
+                    *(str(SOURCES / name) for name in sources), '-lm'], check=True)
 
 
 def build_all(directory):
@@ -77,17 +82,22 @@ def build_all(directory):
     """
     directory = pathlib.Path(directory)
     libs = {}
-    for name, flags in BINARIES.items():
+    for name, (sources, flags) in BINARIES.items():
         libs[name] = directory / f'{name}.so'
-        compile_binary(libs[name], flags)
+        compile_binary(libs[name], sources, flags)
     paths = {}
     for variant, (binary, fields) in VARIANTS.items():
         path = directory / f'{variant}.fmu'
+        fmi3 = binary == 'fmi3'
         with zipfile.ZipFile(path, 'w') as fmu:
-            fmu.writestr('modelDescription.xml', model_description(**fields))
+            fmu.writestr('modelDescription.xml', model_description(
+                'tank3.xml' if fmi3 else 'tank.xml', **fields))
             if binary is not None:
-                fmu.write(libs[binary], f'binaries/{fmpy.platform}/tank.so')
-            fmu.write(SOURCES / 'tank.c', 'sources/tank.c')
+                # FMI 3.0 names the platform <arch>-<os>, FMI 2.0 linux64 and the like.
+                folder = fmpy.platform_tuple if fmi3 else fmpy.platform
+                fmu.write(libs[binary], f'binaries/{folder}/tank.so')
+            for name in BINARIES[binary or 'plain'][0] + ['tank_equations.h']:
+                fmu.write(SOURCES / name, f'sources/{name}')
         paths[variant] = str(path)
     paths['not_a_zip'] = str(directory / 'not_a_zip.fmu')
     pathlib.Path(paths['not_a_zip']).write_text('not an FMU\n', encoding='utf-8')

@@ -21,13 +21,15 @@ def _inputs():
     return {'inflow': Signal(INFLOW)}
 
 
+@pytest.mark.parametrize('variant', ['tank_me', 'tank3_me'])  # FMI 2.0, 3.0
 @pytest.mark.parametrize('integrator, policy', [
     ('rk4', 'exact'), ('rk4', 'hold'), ('euler', 'hold'), ('rk2_heun', 'exact'),
     ('rk3_rt', 'subframe'), ('ab3', 'hold'), ('rtam2', 'subframe'),
     ('ab2', 'extrapolate_linear'), ('rk2_midpoint', 'delay')])
-def test_model_exchange_tank_equals_builtin_tank_frame_for_frame(fmus, integrator, policy):
+def test_model_exchange_tank_equals_builtin_tank_frame_for_frame(fmus, variant, integrator,
+                                                                 policy):
     values = {'area': 1.5, 'resistance': 900.0, 'initial_level': 0.7}
-    fmu = FMUModel(fmu_path=fmus['tank_me'], **values)
+    fmu = FMUModel(fmu_path=fmus[variant], **values)
     tank = Tank(**values)
     t_f, x_f, y_f = run(fmu, integrator, policy, 0.02, 6.0, _inputs())
     t_b, x_b, y_b = run(tank, integrator, policy, 0.02, 6.0, _inputs())
@@ -38,30 +40,32 @@ def test_model_exchange_tank_equals_builtin_tank_frame_for_frame(fmus, integrato
     assert x_f[-1, 0] != pytest.approx(0.7)  # the level moved
 
 
-def test_model_exchange_signals_parameters_and_units_come_from_the_description(fmus):
-    fmu = FMUModel(fmu_path=fmus['tank_me'])
+@pytest.mark.parametrize('variant', ['tank_me', 'tank3_me'])
+def test_model_exchange_signals_parameters_and_units_come_from_the_description(fmus, variant):
+    fmu = FMUModel(fmu_path=fmus[variant])
     assert fmu.state_names == ('level',)
     assert fmu.input_names == ('inflow',)
     assert fmu.output_names == ('level', 'outflow', 'spill')
     assert fmu.units == {'level': 'm', 'inflow': 'm3/s', 'outflow': 'm3/s', 'spill': 'm3/s'}
     assert fmu.input_range('inflow') == (0.0, np.inf)
-    specs = {p.name: p for p in FMUModel.parameter_specs({'fmu_path': fmus['tank_me']})}
+    specs = {p.name: p for p in FMUModel.parameter_specs({'fmu_path': fmus[variant]})}
     assert list(specs) == ['fmu_path', 'area', 'resistance', 'initial_level']
     assert specs['fmu_path'].read_only
     assert (specs['area'].default, specs['area'].unit, specs['area'].read_only) == (
         0.9290304, 'm2', False)  # tunable
     assert specs['resistance'].minimum == 1e-9
     assert specs['initial_level'].read_only  # fixed
-    assert fmu.params == {'fmu_path': fmus['tank_me'], 'area': 0.9290304,
+    assert fmu.params == {'fmu_path': fmus[variant], 'area': 0.9290304,
                           'resistance': 1291.669, 'initial_level': 1.2192}
     assert np.array_equal(fmu.initial_state(), [1.2192])
     assert fmu.stop_time is None
     assert FMUModel.parameter_specs() == FMUModel.parameters
 
 
-@pytest.mark.parametrize('variant', ['tank_me', 'tank_me_fd'])
+@pytest.mark.parametrize('variant', ['tank_me', 'tank_me_fd', 'tank3_me'])
 def test_jacobian_from_directional_derivatives_or_differences(fmus, variant):
     fmu = FMUModel(fmu_path=fmus[variant], area=2.0, resistance=500.0)
+    assert fmu.description.directional == (variant != 'tank_me_fd')
     a, b = fmu.linearize(np.array([0.4]), np.array([0.001]))
     assert a.shape == b.shape == (1, 1)
     assert a[0, 0] == pytest.approx(-1.0 / 1000.0, rel=1e-8)
@@ -127,18 +131,20 @@ def test_an_empty_path_is_refused():
     assert 'the path of an FMU file' in _refused('')
 
 
-def test_a_failing_initialisation_is_refused_naming_the_parameters(fmus):
-    message = _refused(fmus['tank_me'], area=0.0)
+@pytest.mark.parametrize('variant', ['tank_me', 'tank3_cs'])
+def test_a_failing_initialisation_is_refused_naming_the_parameters(fmus, variant):
+    message = _refused(fmus[variant], area=0.0)
     assert 'initialises with its parameters' in message and 'area = 0.0' in message
     assert message.endswith('; the FMU says: area and resistance must be > 0')
     with pytest.raises(ParameterError, match="'resistance' = 0.0"):
-        FMUModel(fmu_path=fmus['tank_me'], resistance=0.0)  # below the FMU's min
+        FMUModel(fmu_path=fmus[variant], resistance=0.0)  # below the FMU's min
     with pytest.raises(ParameterError, match='unknown parameter'):
-        FMUModel(fmu_path=fmus['tank_me'], diameter=1.0)
+        FMUModel(fmu_path=fmus[variant], diameter=1.0)
 
 
-def test_cosimulation_fmu_steps_itself_once_per_frame(fmus):
-    fmu = FMUModel(fmu_path=fmus['tank_cs'], area=1.5)
+@pytest.mark.parametrize('variant', ['tank_cs', 'tank3_cs'])
+def test_cosimulation_fmu_steps_itself_once_per_frame(fmus, variant):
+    fmu = FMUModel(fmu_path=fmus[variant], area=1.5)
     assert fmu.cosimulation and fmu.state_names == ()
     assert fmu.output_names == ('level', 'outflow', 'spill')
     assert [p.name for p in fmu.parameters if p.read_only] == ['fmu_path', 'initial_level']

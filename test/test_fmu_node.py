@@ -56,12 +56,12 @@ def _simulate(tmp_path, path, integrator, policy='hold'):
 
 
 @pytest.mark.parametrize('variant, integrator', [
-    ('tank_me', 'rk4'), ('tank_me', 'rk3_rt'), ('tank_cs', 'fmu_cosimulation')])
+    ('tank_me', 'rk4'), ('tank_me', 'rk3_rt'), ('tank_cs', 'fmu_cosimulation'),
+    ('tank3_me', 'ab3'), ('tank3_cs', 'fmu_cosimulation')])
 def test_node_under_simulated_clock_equals_simulate(fmus, tmp_path, variant, integrator):
     """Every published state and output equals ``simulate fmu`` to 1e-12."""
     header, rows = _simulate(tmp_path, fmus[variant], integrator)
-    assert header == ['t', 'level', 'outflow', 'spill'] if variant == 'tank_me' else \
-        header == ['t', 'level', 'outflow', 'spill']
+    assert header == ['t', 'level', 'outflow', 'spill']
     harness = Harness('fmu', {'fmu_path': fmus[variant], 'integrator': integrator,
                               'step_size': H, **TANK})
     try:
@@ -75,7 +75,7 @@ def test_node_under_simulated_clock_equals_simulate(fmus, tmp_path, variant, int
             np.testing.assert_allclose(harness.values[name][:FRAMES + 1], rows[:, i],
                                        rtol=0, atol=1e-12, err_msg=name)
         assert rows[-1, 1] - rows[0, 1] > 1e-3  # the level rose
-        if variant == 'tank_me':
+        if variant.endswith('_me'):
             np.testing.assert_allclose(np.array(harness.positions())[:, 0], rows[:, 1],
                                        rtol=0, atol=1e-12)
         else:

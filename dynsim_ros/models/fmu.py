@@ -1,5 +1,5 @@
 """
-Any FMI 2.0 FMU as a plant model, read and run with fmpy.
+Any FMI 2.0 or 3.0 FMU as a plant model, read and run with fmpy.
 
 The model's states, inputs, outputs and parameters come from the FMU's
 ``modelDescription.xml`` (see ``doc/fmu.md``):
@@ -23,17 +23,24 @@ import re
 import shutil
 import tempfile
 import weakref
+import zipfile
 
 from dynsim_ros.models.base import Model
 from dynsim_ros.settings.params import Param, ParameterError
 import numpy as np
 
 #: The parameter that names the FMU file (read-only in a node).
-FMU_PATH = Param('fmu_path', '', 'path of the FMU file (.fmu, FMI 2.0) to run as the plant',
-                 kind='str', read_only=True)
+FMU_PATH = Param('fmu_path', '', 'path of the FMU file (.fmu, FMI 2.0 or 3.0) to run as '
+                 'the plant', kind='str', read_only=True)
 
-#: Parameter kinds of the FMU variable types exposed as plant parameters.
-PARAMETER_KINDS = {'Real': 'float', 'Integer': 'int', 'Enumeration': 'int', 'Boolean': 'bool'}
+#: Parameter kinds of the FMU variable types exposed as plant parameters (FMI 2.0 and 3.0).
+PARAMETER_KINDS = {
+    'Real': 'float', 'Integer': 'int', 'Enumeration': 'int', 'Boolean': 'bool',
+    'Float64': 'float', 'Float32': 'float', 'Int8': 'int', 'UInt8': 'int', 'Int16': 'int',
+    'UInt16': 'int', 'Int32': 'int', 'UInt32': 'int', 'Int64': 'int', 'UInt64': 'int'}
+
+#: The type of a signal variable (input, output, state), by FMI version.
+REAL_TYPES = {'2.0': 'Real', '3.0': 'Float64'}
 
 #: Interfaces of the FMI standard, in the order one is chosen when an FMU has both.
 INTERFACES = ('ModelExchange', 'CoSimulation')
@@ -100,9 +107,11 @@ class FMUDescription:
         self.path = path
         md = _read(path)
         self.md = md
-        if md.fmiVersion != '2.0':
-            raise _bad(path, f'an FMI 2.0 FMU (this one is FMI {md.fmiVersion}, '
-                       'not supported yet)')
+        if md.fmiVersion not in REAL_TYPES:
+            raise _bad(path, f'an FMI 2.0 or 3.0 FMU (this one is FMI {md.fmiVersion}, '
+                       'not supported)')
+        self.version = md.fmiVersion
+        real_type = REAL_TYPES[md.fmiVersion]
         if md.modelExchange is not None:
             self.interface, self.identifier = 'ModelExchange', md.modelExchange.modelIdentifier
         elif md.coSimulation is not None:
@@ -114,7 +123,7 @@ class FMUDescription:
             raise _bad(path, f'an FMU without event indicators: this one has '
                        f'{md.numberOfEventIndicators}, and events are not supported yet '
                        '(they would be integrated across)')
-        self.directional = bool(me and md.modelExchange.providesDirectionalDerivative)
+        self.directional = me and _provides_directional_derivatives(path, md)
         experiment = md.defaultExperiment
         self.start_time = _number(experiment and experiment.startTime, 0.0)
         stop = _number(experiment and experiment.stopTime)
@@ -136,9 +145,12 @@ class FMUDescription:
             return name
 
         def real(variable, role):
-            if variable.type != 'Real':
-                raise _bad(path, f'an FMU whose {role}s are Real: {role} '
+            if variable.type != real_type:
+                raise _bad(path, f'an FMU whose {role}s are {real_type}: {role} '
                            f"'{variable.name}' is {variable.type}")
+            if getattr(variable, 'dimensions', None):
+                raise _bad(path, f'an FMU whose {role}s are scalars: {role} '
+                           f"'{variable.name}' is an array")
             return claim(variable), variable.valueReference
 
         self.units = {}
@@ -163,7 +175,8 @@ class FMUDescription:
             elif variable.causality == 'output':
                 outputs.append(real(variable, 'output'))
                 self._unit(outputs[-1][0], variable)
-            elif variable.causality == 'parameter' and variable.type in PARAMETER_KINDS:
+            elif (variable.causality == 'parameter' and variable.type in PARAMETER_KINDS
+                  and not getattr(variable, 'dimensions', None)):
                 name = claim(variable)
                 parameters.append(self._parameter(name, variable))
                 refs[name] = (variable.type, variable.valueReference)
@@ -200,10 +213,15 @@ class FMUDescription:
         """Return the directory the FMU is extracted to (once), checking its binary."""
         if self._unzipped is None:
             import fmpy
-            platforms = fmpy.supported_platforms(self.path)
-            if fmpy.platform not in platforms:
-                raise _bad(self.path, f'an FMU with a binary for this platform '
-                           f"({fmpy.platform}); this one has: {', '.join(platforms) or 'none'}")
+            folder = fmpy.platform_tuple if self.version == '3.0' else fmpy.platform
+            binary = f'binaries/{folder}/{self.identifier}{fmpy.sharedLibraryExtension}'
+            with zipfile.ZipFile(self.path) as archive:
+                names = archive.namelist()
+            if binary not in names:
+                platforms = sorted({n.split('/')[1] for n in names
+                                    if n.startswith('binaries/') and n.count('/') >= 2})
+                raise _bad(self.path, f'an FMU with a binary for this platform ({binary}); '
+                           f"this one has binaries for: {', '.join(platforms) or 'none'}")
             directory = tempfile.mkdtemp(prefix='dynsim_fmu_')
             weakref.finalize(self, shutil.rmtree, directory, True)
             try:
@@ -212,6 +230,19 @@ class FMUDescription:
                 raise _bad(self.path, f'an FMU that can be extracted ({err})') from None
             self._unzipped = directory
         return self._unzipped
+
+
+def _provides_directional_derivatives(path, md):
+    """Return whether the Model-Exchange interface gives directional derivatives."""
+    if md.fmiVersion == '2.0':
+        return bool(md.modelExchange.providesDirectionalDerivative)
+    # fmpy does not read the FMI 3.0 attribute (plural); read it here.
+    from xml.etree import ElementTree
+    with zipfile.ZipFile(path) as archive:
+        root = ElementTree.fromstring(archive.read('modelDescription.xml'))
+    element = root.find('ModelExchange')
+    return element is not None and element.get(
+        'providesDirectionalDerivatives', 'false') in ('true', '1')
 
 
 def _attribute(variable, name):
@@ -229,8 +260,6 @@ def _read(path):
         raise _bad(path, 'the path of an FMU file (.fmu)')
     if not os.path.isfile(path):
         raise _bad(path, 'the path of an FMU file (.fmu); there is no such file')
-    import zipfile
-
     from fmpy import read_model_description
     try:
         return read_model_description(path)
@@ -266,43 +295,166 @@ def _refs(refs):
     return (ctypes.c_uint * len(refs))(*refs)
 
 
-def _callbacks(messages):
+def _keep(messages, text):
+    """Keep one FMU log message (the last ``MESSAGES_KEPT``)."""
+    messages.append(' '.join(text.decode('utf-8', 'replace').split()))
+    del messages[:-MESSAGES_KEPT]
+
+
+def _quietly(*calls):
+    """Make each call, ignoring failures (the finaliser of an instance)."""
+    for call in calls:
+        try:
+            call()
+        except Exception:  # noqa: B902 - best effort at exit
+            pass
+
+
+class _Fmi2:
     """
-    Return FMI 2.0 callbacks whose logger keeps the FMU's messages in ``messages``.
+    An FMI 2.0 instance with the calls the plant makes, given its buffers.
 
-    fmpy's native proxy formats the logger's variadic arguments; only the
-    last ``MESSAGES_KEPT`` messages are kept.
+    The calls of every frame go straight to fmpy's checked C functions (no
+    lists converted); a failed call raises fmpy's exception.
     """
-    from fmpy import calloc, free
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
-    def logger(component, instance, status, category, message):
-        messages.append(' '.join(message.decode('utf-8', 'replace').split()))
-        del messages[:-MESSAGES_KEPT]
+    def __init__(self, desc, cosimulation, messages):
+        from fmpy.fmi2 import FMU2Model, FMU2Slave
+        kind = FMU2Slave if cosimulation else FMU2Model
+        self.fmu = kind(guid=desc.md.guid, unzipDirectory=desc.unzipped(),
+                        modelIdentifier=desc.identifier, instanceName='dynsim_ros')
+        self.callbacks = self._callbacks(messages)
 
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    try:
-        from fmpy.logging import addLoggerProxy
-        addLoggerProxy(ctypes.byref(callbacks))
-    except (ImportError, OSError, AttributeError):
-        pass  # no proxy for this platform: messages arrive unformatted
-    return callbacks
+    @staticmethod
+    def _callbacks(messages):
+        """Return callbacks whose logger keeps the messages (fmpy's proxy formats them)."""
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(
+            lambda component, instance, status, category, text: _keep(messages, text))
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(callbacks))
+        except (ImportError, OSError, AttributeError):
+            pass  # no proxy for this platform: messages arrive unformatted
+        return callbacks
+
+    def instantiate(self):
+        self.fmu.instantiate(callbacks=self.callbacks)
+        self.c = self.fmu.component
+
+    def initialise(self, start, set_parameters):
+        self.fmu.setupExperiment(startTime=start)
+        set_parameters()
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+
+    def discrete_states(self):
+        needed, terminate, _, _, timed, when = self.fmu.newDiscreteStates()
+        return needed, terminate, timed, when
+
+    def set_parameter(self, kind, ref, value):
+        if kind == 'Real':
+            self.fmu.setReal([ref], [value])
+        elif kind == 'Boolean':
+            self.fmu.setBoolean([ref], [value])
+        else:
+            self.fmu.setInteger([ref], [value])
+
+    def enter_continuous_time_mode(self):
+        self.fmu.enterContinuousTimeMode()
+
+    def get_states(self, buf, n):
+        self.fmu.fmi2GetContinuousStates(self.c, buf, n)
+
+    def set_time(self, t):
+        self.fmu.fmi2SetTime(self.c, t)
+
+    def set_states(self, buf, n):
+        self.fmu.fmi2SetContinuousStates(self.c, buf, n)
+
+    def get_derivatives(self, buf, n):
+        self.fmu.fmi2GetDerivatives(self.c, buf, n)
+
+    def set_reals(self, refs, n, buf):
+        self.fmu.fmi2SetReal(self.c, refs, n, buf)
+
+    def get_reals(self, refs, n, buf):
+        self.fmu.fmi2GetReal(self.c, refs, n, buf)
+
+    def completed_step(self):
+        return self.fmu.completedIntegratorStep()
+
+    def do_step(self, t, h):
+        self.fmu.doStep(t, h)
+        return False, False
+
+    def reset(self):
+        self.fmu.reset()
+
+    def directional(self, unknowns, knowns, seed):
+        return self.fmu.getDirectionalDerivative(unknowns, knowns, seed)
+
+    def free(self):
+        _quietly(self.fmu.terminate, self.fmu.freeInstance)
 
 
-def _free(fmu):
-    """Terminate and free an FMU instance (finaliser; never raises)."""
-    try:
-        fmu.terminate()
-    except Exception:  # noqa: B902 - best effort at exit
-        pass
-    try:
-        fmu.freeInstance()
-    except Exception:  # noqa: B902 - best effort at exit
-        pass
+class _Fmi3(_Fmi2):
+    """An FMI 3.0 instance with the calls the plant makes (see :class:`_Fmi2`)."""
+
+    def __init__(self, desc, cosimulation, messages):
+        from fmpy.fmi3 import FMU3Model, FMU3Slave
+        kind = FMU3Slave if cosimulation else FMU3Model
+        self.fmu = kind(guid=desc.md.guid, unzipDirectory=desc.unzipped(),
+                        modelIdentifier=desc.identifier, instanceName='dynsim_ros')
+        self.logger = lambda environment, status, category, text: _keep(messages, text)
+
+    def instantiate(self):
+        self.fmu.instantiate(logMessage=self.logger)
+        self.c = self.fmu.component
+
+    def initialise(self, start, set_parameters):
+        set_parameters()
+        self.fmu.enterInitializationMode(startTime=start)
+        self.fmu.exitInitializationMode()
+
+    def discrete_states(self):
+        needed, terminate, _, _, timed, when = self.fmu.updateDiscreteStates()
+        return needed, terminate, timed, when
+
+    def set_parameter(self, kind, ref, value):
+        setter = {'Enumeration': 'Int64'}.get(kind, kind)
+        getattr(self.fmu, 'set' + setter)([ref], [value])
+
+    def get_states(self, buf, n):
+        self.fmu.fmi3GetContinuousStates(self.c, buf, n)
+
+    def set_time(self, t):
+        self.fmu.fmi3SetTime(self.c, t)
+
+    def set_states(self, buf, n):
+        self.fmu.fmi3SetContinuousStates(self.c, buf, n)
+
+    def get_derivatives(self, buf, n):
+        self.fmu.fmi3GetContinuousStateDerivatives(self.c, buf, n)
+
+    def set_reals(self, refs, n, buf):
+        self.fmu.fmi3SetFloat64(self.c, refs, n, buf, n)
+
+    def get_reals(self, refs, n, buf):
+        self.fmu.fmi3GetFloat64(self.c, refs, n, buf, n)
+
+    def do_step(self, t, h):
+        event, terminate, _, _ = self.fmu.doStep(t, h)
+        return event, terminate
+
+
+#: The instance class of each FMI version.
+APIS = {'2.0': _Fmi2, '3.0': _Fmi3}
 
 
 class FMUModel(Model):
@@ -361,35 +513,34 @@ class FMUModel(Model):
     def _instantiate(self):
         """Load the binary and instantiate the FMU."""
         desc = self.description
-        from fmpy.fmi2 import FMU2Model, FMU2Slave
-        kind = FMU2Slave if self.cosimulation else FMU2Model
+        self._messages = []
         try:
-            fmu = kind(guid=desc.md.guid, unzipDirectory=desc.unzipped(),
-                       modelIdentifier=desc.identifier, instanceName='dynsim_ros')
+            api = APIS[desc.version](desc, self.cosimulation, self._messages)
+        except ParameterError:
+            raise
         except Exception as err:  # noqa: B902 - fmpy raises plain Exceptions
             raise _bad(desc.path, f'an FMU whose binary loads ({_one_line(err)})') from None
-        self._messages = []
-        self._callbacks = _callbacks(self._messages)
         try:
-            fmu.instantiate(callbacks=self._callbacks)
+            api.instantiate()
         except Exception:  # noqa: B902 - fmpy raises plain Exceptions
-            raise _bad(desc.path, 'an FMU that instantiates; fmi2Instantiate failed'
+            call = 'fmi2Instantiate' if desc.version == '2.0' else (
+                'fmi3InstantiateCoSimulation' if self.cosimulation
+                else 'fmi3InstantiateModelExchange')
+            raise _bad(desc.path, f'an FMU that instantiates; {call} failed'
                        + self._said()) from None
-        weakref.finalize(self, _free, fmu)
-        return fmu
+        weakref.finalize(self, api.free)
+        return api
 
     def _initialise(self):
         """Set the parameters, initialise, and return the initial state."""
         desc, fmu = self.description, self._fmu
         try:
-            fmu.setupExperiment(startTime=desc.start_time)
-            self._set_parameters(fmu, desc.parameter_refs)
-            fmu.enterInitializationMode()
-            fmu.exitInitializationMode()
+            fmu.initialise(desc.start_time,
+                           lambda: self._set_parameters(fmu, desc.parameter_refs))
             if self.cosimulation:
                 return np.zeros(0)
             while True:
-                needed, terminate, _, _, timed, when = fmu.newDiscreteStates()
+                needed, terminate, timed, when = fmu.discrete_states()
                 if terminate:
                     raise _bad(desc.path, 'an FMU that does not ask to terminate at its start')
                 if timed:
@@ -397,8 +548,8 @@ class FMUModel(Model):
                                f't = {when:g} s, and events are not supported yet')
                 if not needed:
                     break
-            fmu.enterContinuousTimeMode()
-            fmu.getContinuousStates(self._x_buf, self._nx)
+            fmu.enter_continuous_time_mode()
+            fmu.get_states(self._x_buf, self._nx)
         except ParameterError:
             raise
         except Exception as err:  # noqa: B902 - fmpy raises plain Exceptions
@@ -412,13 +563,7 @@ class FMUModel(Model):
         refs = self.description.parameter_refs
         for name in names:
             kind, ref = refs[name]
-            value = self.params[name]
-            if kind == 'Real':
-                fmu.setReal([ref], [value])
-            elif kind == 'Boolean':
-                fmu.setBoolean([ref], [value])
-            else:
-                fmu.setInteger([ref], [value])
+            fmu.set_parameter(kind, ref, self.params[name])
 
     def succeed(self, previous):
         """
@@ -439,42 +584,46 @@ class FMUModel(Model):
         return previous
 
     def _set(self, t, x, u):
-        """Set time, states and inputs of a Model-Exchange instance."""
-        fmu, c = self._fmu, self._fmu.component
+        """Set time, states and inputs of a Model-Exchange instance (inputs only for CS)."""
+        fmu = self._fmu
         if not self.cosimulation:
-            fmu.fmi2SetTime(c, self.description.start_time + float(t))
+            fmu.set_time(self.description.start_time + float(t))
             if self._nx:
                 self._x_buf[:] = [float(v) for v in x]
-                fmu.fmi2SetContinuousStates(c, self._x_buf, self._nx)
+                fmu.set_states(self._x_buf, self._nx)
         self._set_inputs(u)
 
     def _set_inputs(self, u):
         """Set the input variables."""
         if self._nu:
             self._u_buf[:] = [float(v) for v in u]
-            self._fmu.fmi2SetReal(self._fmu.component, self._u_refs, self._nu, self._u_buf)
+            self._fmu.set_reals(self._u_refs, self._nu, self._u_buf)
 
     def f(self, t, x, u):
         """Return the FMU's state derivatives at ``(t, x, u)``."""
         if self.cosimulation:
             return np.zeros(0)
         self._call(self._set, t, x, u)
-        self._call(self._fmu.fmi2GetDerivatives, self._fmu.component, self._dx_buf, self._nx)
+        self._call(self._fmu.get_derivatives, self._dx_buf, self._nx)
         return np.array(self._dx_buf[:], dtype=float)
 
     def g(self, t, x, u):
         """Return the FMU's outputs at ``(t, x, u)``."""
         self._call(self._set, t, x, u)
         if self._ny:
-            self._call(self._fmu.fmi2GetReal, self._fmu.component, self._y_refs, self._ny,
-                       self._y_buf)
+            self._call(self._fmu.get_reals, self._y_refs, self._ny, self._y_buf)
         return np.array(self._y_buf[:], dtype=float)
 
     def do_step(self, t, h, u):
         """Co-Simulation: let the FMU step from ``t`` to ``t + h`` with inputs ``u`` held."""
         self._fresh = False
         self._call(self._set_inputs, u)
-        self._call(self._fmu.doStep, self.description.start_time + float(t), float(h))
+        event, terminate = self._call(self._fmu.do_step,
+                                      self.description.start_time + float(t), float(h))
+        if event or terminate:
+            raise ValueError('the FMU asks to ' + (
+                'terminate the simulation' if terminate else
+                'handle an event, which is not supported yet'))
         return np.zeros(0)
 
     def _said(self):
@@ -505,8 +654,8 @@ class FMUModel(Model):
         if not self.cosimulation and self._nx:
             fmu = self._fmu
             self._x_buf[:] = [float(v) for v in x]
-            self._call(fmu.fmi2SetContinuousStates, fmu.component, self._x_buf, self._nx)
-            event, terminate = self._call(fmu.completedIntegratorStep)
+            self._call(fmu.set_states, self._x_buf, self._nx)
+            event, terminate = self._call(fmu.completed_step)
             if event or terminate:
                 raise ValueError('the FMU asks to ' + (
                     'terminate the simulation' if terminate else
@@ -534,7 +683,7 @@ class FMUModel(Model):
             for j in range(len(knowns)):
                 seed = [0.0] * len(knowns)
                 seed[j] = 1.0
-                columns.append(self._call(self._fmu.getDirectionalDerivative,
+                columns.append(self._call(self._fmu.directional,
                                           list(self._dx_refs), list(knowns), seed))
         jac = np.array(columns, dtype=float).reshape(-1, self._nx).T
         return jac[:, :self._nx], jac[:, self._nx:]

@@ -1,31 +1,25 @@
 /*
- * The book's liquid tank (Klee & Allen 1.2) as an FMI 2.0 FMU, for the tests.
- *
- *   A dH/dt = F1 - H / R,   outflow F0 = H / R,   no rim (spill = 0).
+ * The book's liquid tank (Klee & Allen 1.2, tank_equations.h) as an FMI 2.0
+ * FMU, for the tests.
  *
  * One binary serves Model Exchange (the host integrates the level) and
  * Co-Simulation (fmi2DoStep advances the level by the exact solution for an
  * inflow held over the step); the modelDescription.xml says which is offered.
- * The formulas are written as the built-in `tank` model computes them, so
- * both give the same doubles.
  *
  * Compile-time options (-D):
  *   NEXT_EVENT_TIME=<s>  announce a time event at <s> after initialisation;
  *   STEP_EVENT_LEVEL=<m> ask for event mode after a step that ends above <m>.
  */
 
-#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "tank_equations.h"
 
 #ifndef MODEL_GUID
 #define MODEL_GUID "{8c4e810f-3df3-4a00-8276-176fa3c9f001}"
 #endif
-
-/* Value references, as in modelDescription.xml. */
-enum { LEVEL, DER_LEVEL, INFLOW, OUTFLOW, SPILL, AREA, RESISTANCE, INITIAL_LEVEL, N_REALS };
 
 typedef struct {
     double r[N_REALS];
@@ -37,22 +31,11 @@ typedef struct {
 
 static void set_defaults(Tank *m)
 {
-    memset(m->r, 0, sizeof m->r);
-    m->r[AREA] = 0.9290304;
-    m->r[RESISTANCE] = 1291.669;
-    m->r[INITIAL_LEVEL] = 1.2192;
-    m->r[LEVEL] = m->r[INITIAL_LEVEL];
+    tank_defaults(m->r);
     m->time = 0.0;
 }
 
-static void compute(Tank *m)
-{
-    double level = fmax(m->r[LEVEL], 0.0);
-    double outflow = level / m->r[RESISTANCE];
-    m->r[OUTFLOW] = outflow;
-    m->r[DER_LEVEL] = (m->r[INFLOW] - outflow) / m->r[AREA];
-    m->r[SPILL] = 0.0;
-}
+static void compute(Tank *m) { tank_compute(m->r); }
 
 static fmi2Status fail(Tank *m, const char *message)
 {
@@ -139,7 +122,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 {
     Tank *m = c;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] >= N_REALS || vr[i] == DER_LEVEL || vr[i] == OUTFLOW || vr[i] == SPILL)
+        if (!tank_settable(vr[i]))
             return fail(m, "value reference cannot be set");
         m->r[vr[i]] = v[i];
     }
@@ -179,21 +162,6 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n
     return fail(c, "no");
 }
 
-/* Partial derivative of one unknown with respect to one known. */
-static double partial(Tank *m, fmi2ValueReference unknown, fmi2ValueReference known)
-{
-    double wet = m->r[LEVEL] > 0.0 ? 1.0 : 0.0;
-    if (unknown == DER_LEVEL && known == LEVEL)
-        return -wet / (m->r[AREA] * m->r[RESISTANCE]);
-    if (unknown == DER_LEVEL && known == INFLOW)
-        return 1.0 / m->r[AREA];
-    if (unknown == OUTFLOW && known == LEVEL)
-        return wet / m->r[RESISTANCE];
-    if (unknown == LEVEL && known == LEVEL)
-        return 1.0;
-    return 0.0;
-}
-
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[],
                                         size_t nu, const fmi2ValueReference k[], size_t nk,
                                         const fmi2Real dk[], fmi2Real du[])
@@ -201,7 +169,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     for (size_t i = 0; i < nu; i++) {
         du[i] = 0.0;
         for (size_t j = 0; j < nk; j++)
-            du[i] += partial(c, u[i], k[j]) * dk[j];
+            du[i] += tank_partial(((Tank *)c)->r, u[i], k[j]) * dk[j];
     }
     return fmi2OK;
 }
@@ -294,16 +262,13 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     return fail(c, "not supported");
 }
 
-/* Exact solution of the linear tank over one step with the inflow held. */
+/* The exact solution over the step, the inflow held. */
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet)
 {
     Tank *m = c;
     (void)noSet;
-    double tau = m->r[AREA] * m->r[RESISTANCE];
-    double steady = m->r[RESISTANCE] * m->r[INFLOW];
-    m->r[LEVEL] = steady + (m->r[LEVEL] - steady) * exp(-h / tau);
+    tank_exact_step(m->r, h);
     m->time = t + h;
-    compute(m);
     return fmi2OK;
 }
 
