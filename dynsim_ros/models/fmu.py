@@ -42,9 +42,6 @@ PARAMETER_KINDS = {
 #: The type of a signal variable (input, output, state), by FMI version.
 REAL_TYPES = {'2.0': 'Real', '3.0': 'Float64'}
 
-#: Interfaces of the FMI standard, in the order one is chosen when an FMU has both.
-INTERFACES = ('ModelExchange', 'CoSimulation')
-
 #: The FMU's log messages kept, and shown in a message about a failure.
 MESSAGES_KEPT, MESSAGES_SHOWN = 20, 3
 
