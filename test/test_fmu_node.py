@@ -98,6 +98,8 @@ def test_a_tunable_parameter_change_applies_at_the_next_step_computed(fmus):
         assert result.successful, result.reason
         refused = harness.node.set_parameters([Parameter('initial_level', value=0.3)])[0]
         assert not refused.successful  # a fixed parameter
+        refused = harness.node.set_parameters([Parameter('fmu_path', value=fmus['tank_cs'])])[0]
+        assert not refused.successful  # read-only
         for k in range(11, 21):
             harness.frame(T0 + k * h_ns)
         got = np.array(harness.positions())[:21, 0]
