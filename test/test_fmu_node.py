@@ -268,3 +268,61 @@ def test_simulate_refuses_a_bad_fmu_with_one_line(fmus, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith('simulate: error: ')
     assert 'a binary for this platform' in err[0]
+
+
+@pytest.mark.slow
+def test_fmu_plant_in_real_time_as_a_user_runs_it(fmus):
+    """``fmu_plant -p fmu_path:=...`` on the system clock: frames, services, diagnostics, stop."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from plant_harness import spin_until, stamp_ns
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+    from std_srvs.srv import SetBool, Trigger
+    proc = subprocess.Popen(
+        [installed('fmu_plant'), '--ros-args', '-p', f"fmu_path:={fmus['tank_me']}",
+         '-r', '__ns:=/fmu_rt'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    node = Node('fmu_rt_user')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    states, diagnostics = [], []
+    node.create_subscription(JointState, '/fmu_rt/state', states.append, 1000)
+    node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diagnostics.extend(
+        s for s in m.status if s.name == '/fmu_rt/fmu: plant'), 10)
+    inflow = node.create_publisher(Float64, '/fmu_rt/inflow', 10)
+    reset = node.create_client(Trigger, '/fmu_rt/reset')
+    pause = node.create_client(SetBool, '/fmu_rt/pause')
+
+    def call(client, request):
+        future = client.call_async(request)
+        spin_until(executor, future.done, 30, 'a service response')
+        return future.result()
+
+    try:
+        spin_until(executor, lambda: reset.service_is_ready() and pause.service_is_ready()
+                   and inflow.get_subscription_count() > 0, 60, 'the plant to come up')
+        assert call(reset, Trigger.Request()).success
+        first = len(states)
+        for _ in range(3):
+            inflow.publish(Float64(data=0.01))
+            spin_until(executor, lambda: len(states) >= first + 50, 30, '50 frames')
+            first = len(states)
+        steps = np.diff([stamp_ns(m.header.stamp) for m in states[-100:]])
+        # On the frame grid, 0.01 s apart (more only where a loaded machine slipped).
+        assert np.all(steps > 0) and np.all(steps % 10_000_000 == 0)
+        assert np.median(steps) == 10_000_000
+        assert states[-1].velocity[0] > 0.0  # the inflow fills the tank
+        assert call(pause, SetBool.Request(data=True)).success
+        spin_until(executor, lambda: bool(diagnostics), 30, 'diagnostics')
+        values = {v.key: v.value for v in diagnostics[-1].values}
+        assert values['plant'] == 'fmu' and values['integrator'] == 'rk4'
+        assert values['mode'] in ('running', 'paused')
+        assert 'input_age.inflow' in values
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=30)
+        executor.shutdown(timeout_sec=0.0)
+        node.destroy_node()
+    assert proc.returncode == 0, out
+    assert 'Traceback' not in out
