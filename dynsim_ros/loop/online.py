@@ -20,7 +20,7 @@ from dynsim_ros.loop.monitor import lacking, MonitorThread
 from dynsim_ros.loop.processes import command_line, NodeProcess, OnlineError
 from dynsim_ros.loop.traces import Series, Trace
 from dynsim_ros.models import MODELS
-from dynsim_ros.settings.plant import DEFAULTS as PLANT_DEFAULTS
+from dynsim_ros.settings import plant as plant_settings
 import numpy as np
 
 #: Longest wait for one node to start and connect [s].
@@ -28,7 +28,7 @@ START_TIMEOUT = 30.0
 #: Extra wait for the step beyond its profile time [s].
 STEP_MARGIN = 20.0
 #: Diagnostic period assumed when the plant block does not set one [s].
-DIAGNOSTICS_PERIOD = PLANT_DEFAULTS['diagnostics_period']
+DIAGNOSTICS_PERIOD = plant_settings.DEFAULTS['diagnostics_period']
 
 
 class _Run:
@@ -271,7 +271,6 @@ def _trace(scenario, records):
 
 def _state_names(scenario):
     """Return the plant model's state names for the scenario's parameters."""
-    cls = MODELS[scenario.plant]
-    names = {p.name for p in cls.parameters}
-    model = cls(**{k: v for k, v in scenario.params['plant'].items() if k in names})
+    model = MODELS[scenario.plant](**plant_settings.model_values(
+        scenario.plant, scenario.params['plant']))
     return tuple(model.state_names)
