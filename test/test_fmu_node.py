@@ -258,9 +258,12 @@ def test_the_start_up_line_says_what_runs_with_units(started):
     assert status == 0, text
     assert 'fmu plant: integrator rk4, input policy hold' in text
     assert 'inputs inflow [m3/s]; publishing level [m], outflow [m3/s], spill [m3/s]' in text
+    assert "and state; FMU 'tank' (FMI 2.0, Model Exchange) from " in text
     status, text = started['tank_cs']
     assert status == 0, text
-    assert 'integrator fmu_cosimulation' in text and 'Co-Simulation' in text
+    assert 'integrator fmu_cosimulation' in text
+    assert "FMU 'tank' (FMI 2.0, Co-Simulation) from" in text
+    assert 'one doStep of the step per frame, inputs held over the frame' in text
 
 
 def test_simulate_refuses_a_bad_fmu_with_one_line(fmus, capsys):

@@ -120,6 +120,10 @@ class Model:
         """Return ``x`` projected onto the physical state set (default: unchanged)."""
         return x
 
+    def summary(self):
+        """Return what a start-up line should add about this model (default ``''``)."""
+        return ''
+
     def input_range(self, name):
         """Return the allowed ``(low, high)`` of one input's samples."""
         return self.input_ranges.get(name, (-np.inf, np.inf))

@@ -580,6 +580,19 @@ class FMUModel(Model):
         previous.params = dict(self.params)
         return previous
 
+    def summary(self):
+        """Return which FMU runs and how, for the start-up line."""
+        desc = self.description
+        text = (f"FMU '{desc.md.modelName}' (FMI {desc.version}, "
+                f'{"Co-Simulation" if self.cosimulation else "Model Exchange"}) from '
+                f'{desc.path}')
+        if self.cosimulation:
+            text += (': it steps itself with its own solver, one doStep of the step per '
+                     'frame, inputs held over the frame')
+        if self.stop_time is not None:
+            text += f'; it stops at t = {self.stop_time:g} s'
+        return text
+
     def _set(self, t, x, u):
         """Set time, states and inputs of a Model-Exchange instance (inputs only for CS)."""
         fmu = self._fmu

@@ -55,14 +55,6 @@ def _labelled(model, names):
     return ', '.join(f'{n} [{model.unit(n)}]' if model.unit(n) else n for n in names)
 
 
-def _stepping(model):
-    """Return what the start-up line adds about a model that steps itself, else ``''``."""
-    if not model.cosimulation:
-        return ''
-    return ('; the model is a Co-Simulation FMU: one fmi2DoStep of the step per frame, '
-            'inputs held over the frame, its own solver inside')
-
-
 class PlantNode(Node):
     """
     Step one plant model in real time and publish its states and outputs.
@@ -190,7 +182,7 @@ class PlantNode(Node):
             f"{r.margin:.3g}, root error {NOT_AVAILABLE if e is None else f'{e:.3g}'}; "
             f'inputs {_labelled(self._sim.model, self._input_names)}; '
             f'publishing {_labelled(self._sim.model, self._topics)} and state'
-            + _stepping(self._sim.model))
+            + (f'; {self._sim.model.summary()}' if self._sim.model.summary() else ''))
         if not r.stable:
             self.get_logger().warn(r.message + UNSTABLE_NOTE)
 
