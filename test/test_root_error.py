@@ -5,7 +5,7 @@ import math
 
 from dynsim_ros.models import make_model
 from dynsim_ros.models.base import Model
-from dynsim_ros.numerics.integrators import INTEGRATORS, make_integrator
+from dynsim_ros.numerics.integrators import HOST_INTEGRATORS, make_integrator
 from dynsim_ros.numerics.integrators.root_error import (
     input_error, input_limited_step, mode_errors, plant_root_error, principal_root,
     root_error, split_zero, target_step)
@@ -85,7 +85,7 @@ def test_split_zero_reports_zero_eigenvalues():
 
 
 @pytest.mark.parametrize('lam', EIGENVALUES)
-@pytest.mark.parametrize('name', INTEGRATORS)
+@pytest.mark.parametrize('name', HOST_INTEGRATORS)
 def test_principal_root_matches_a_run(name, lam):
     h = min(0.1, 0.5 * max_stable_step(make_integrator(name), [lam, np.conj(lam)]))
     zeta = measured_root(name, lam, h)

@@ -1,7 +1,8 @@
 """
 Step-size advice: accuracy, cost and real-time fit of every integrator on one plant.
 
-:func:`advise` judges each method of the registry on the plant's
+:func:`advise` judges each host-side method of the registry (every one but
+``fmu_cosimulation``, whose model steps itself) on the plant's
 eigenvalues (of its linearisation about the operating point for a
 nonlinear plant) with :mod:`dynsim_ros.numerics.integrators.root_error`
 and :mod:`dynsim_ros.numerics.integrators.stability`, and recommends the
@@ -20,7 +21,7 @@ from dataclasses import dataclass
 import math
 import time
 
-from dynsim_ros.numerics.integrators import IntegratorError, INTEGRATORS
+from dynsim_ros.numerics.integrators import HOST_INTEGRATORS, IntegratorError, INTEGRATORS
 from dynsim_ros.numerics.integrators.root_error import (
     input_error, input_limited_step, mode_errors, split_zero, target_step, worst_error)
 from dynsim_ros.numerics.integrators.stability import max_stable_step
@@ -257,7 +258,7 @@ def advise(model, eigenvalues, step_size, target=TARGET_ERROR.default, policy='h
     bandwidth = bandwidth or None
     nonzero, zero = split_zero(eigenvalues)
     methods = tuple(_judge(cls(), model, nonzero, step_size, target, policy, bandwidth,
-                           step_range) for cls in INTEGRATORS.values())
+                           step_range) for cls in HOST_INTEGRATORS.values())
     candidates = [m for m in methods
                   if not m.applicable and m.realtime_compatible and m.recommended_step]
     best = min(candidates, key=lambda m: m.cost(step_size), default=None)

@@ -18,7 +18,12 @@ INTEGRATORS = {cls.name: cls for cls in (
     Euler, Midpoint, Heun, RealTimeRK3, KuttaRK3, RK4, AB2, AB3, AB4, RTAM2, ZeroOrderHold,
     FMUCoSimulation)}
 
-__all__ = ['INTEGRATORS', 'Integrator', 'IntegratorError', 'make_integrator']
+#: The methods that integrate a model's ``f`` on the host: every one but those that
+#: let a model step itself (``fmu_cosimulation``), which have no stability polynomial.
+HOST_INTEGRATORS = {name: cls for name, cls in INTEGRATORS.items() if not cls.steps_model}
+
+__all__ = ['HOST_INTEGRATORS', 'INTEGRATORS', 'Integrator', 'IntegratorError',
+           'make_integrator']
 
 
 def make_integrator(name):
