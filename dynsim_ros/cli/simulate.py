@@ -108,8 +108,9 @@ def resolve_values(plant, params_file, sets, specs, flags):
     block of node ``PLANT_plant`` or ``PLANT``), ``--set``, then the flags.
     ``specs`` are the settings the command runs with, by name (or a function
     of the values given returning them: a plant's defaults may depend on its
-    values), and ``flags`` their flag values (None: not given); every other plant node setting given
-    is checked as the node checks it and returned in ``settings`` too;
+    values), and ``flags`` their flag values (None: not given); every other
+    plant node setting given is checked as the node checks it and returned in
+    ``settings`` too;
     ``use_sim_time`` and ``qos_overrides.*`` are dropped.  The rest are the
     model's parameters, for the model to judge.
 
