@@ -136,7 +136,7 @@ def test_parameter_rejected_at_run_time_keeps_old_value(tank):
         (Parameter('integrator', value='rk9'), ["'rk9'", "'rk4'"]),
         (Parameter('step_size', value=0.02), ['read-only']),
         (Parameter('failsafe_inputs', value=[1.0, 2.0]), ['one value per input']),
-        (Parameter('failsafe_inputs', value=[-1.0]), ['[0, inf]']),
+        (Parameter('failsafe_inputs', value=[-1.0]), ['[0, 10]']),
         (Parameter('max_catch_up_frames', value=0), ['max_catch_up_frames']),
     ]
     run_frames(tank, 0, 0)

@@ -22,11 +22,15 @@ With a limit the model is nonlinear (``linear = False``: no ``zoh``; the
 numerical linearisation about an unsaturated point gives the small-signal
 matrices).  ``elevator_limit = 0`` means no limit; then the model is linear
 and :meth:`AircraftPitch.matrices` gives ``A, B, C, D``.
+
+A command beyond ``max_elevator_cmd`` (default pi/2 rad, 90 degrees) is not
+a command at all: the plant node refuses it; one within it but beyond the
+deflection limit is clipped by the actuator.
 """
 
 import math
 
-from dynsim_ros.models.base import Model
+from dynsim_ros.models.base import input_limit, Model
 from dynsim_ros.settings.params import Param, ParameterError
 import numpy as np
 
@@ -55,6 +59,7 @@ class AircraftPitch(Model):
         Param('initial_alpha', 0.0, 'angle of attack at start', unit='rad'),
         Param('initial_pitch_rate', 0.0, 'pitch rate at start', unit='rad/s'),
         Param('initial_pitch', 0.0, 'pitch angle at start', unit='rad'),
+        input_limit('elevator_cmd', math.pi / 2, 'rad', 'absolute elevator command'),
     )
     state_names = ('alpha', 'pitch_rate', 'pitch', 'elevator')
     input_names = ('elevator_cmd',)
@@ -75,6 +80,7 @@ class AircraftPitch(Model):
         self._b = np.array(p['airframe_b'], dtype=float)
         self._limit = p['elevator_limit']
         self.linear = self._limit == 0.0
+        self.input_ranges = {'elevator_cmd': (-p['max_elevator_cmd'], p['max_elevator_cmd'])}
 
     def _command(self, u):
         """Return the elevator command clipped to the deflection limit [rad]."""

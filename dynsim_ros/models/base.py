@@ -8,8 +8,19 @@ every step (a tank level never below zero, never above the rim).  Linear
 models also give ``A, B, C, D``; every model can be linearised.
 """
 
-from dynsim_ros.settings.params import validate_all
+from dynsim_ros.settings.params import Param, validate_all
 import numpy as np
+
+
+def input_limit(name, default, unit, what):
+    """
+    Return the spec of parameter ``max_<name>``: the largest sample of input ``name``.
+
+    A physical actuator has limits, so every input of a shipped plant has a
+    finite range; a sample outside it is refused by the plant node.
+    """
+    return Param(f'max_{name}', default, f'largest allowed {what} sample of input {name}',
+                 unit=unit, minimum=0.0, min_exclusive=True)
 
 
 class Model:
@@ -48,7 +59,7 @@ class Model:
     state_names = ()
     input_names = ()
     output_names = ()
-    #: Allowed range of each input sample, by input name; default unbounded.
+    #: Allowed range of each input sample, by input name (see :meth:`input_range`).
     input_ranges = {}
     #: SI unit of each state, input and output, by name; default none (see :meth:`unit`).
     units = {}
@@ -125,7 +136,13 @@ class Model:
         return ''
 
     def input_range(self, name):
-        """Return the allowed ``(low, high)`` of one input's samples."""
+        """
+        Return the allowed ``(low, high)`` of one input's samples.
+
+        Every shipped plant gives finite physical limits, set by its
+        ``max_<input>`` parameters (:func:`input_limit`); a subclass without
+        an entry in ``input_ranges`` is unbounded.
+        """
         return self.input_ranges.get(name, (-np.inf, np.inf))
 
     def unit(self, name):

@@ -15,6 +15,9 @@ The default is a unit-gain first-order lag with a time constant of 1 s,
 ``x' = -x + u``, ``y = x`` (state ``x``, input ``u``, output ``y``), starting
 at zero; ``d`` and ``initial_state`` default to empty (zeros) so that a new
 set of names needs only ``a``, ``b`` and ``c``.
+
+Each input ``i`` takes samples in ``[-max_inputs[i], max_inputs[i]]``
+(empty: 1e6 for every input).
 """
 
 import re
@@ -24,6 +27,9 @@ from dynsim_ros.settings.params import Param, ParameterError
 import numpy as np
 
 _NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*\Z')
+
+#: Default largest absolute sample of an LTI input (unitless).
+MAX_INPUT = 1.0e6
 
 
 class LTI(Model):
@@ -45,6 +51,9 @@ class LTI(Model):
               kind='str_list', read_only=True),
         Param('initial_state', (), 'state at start and after reset, n numbers '
               '(empty = zeros)', kind='float_list'),
+        Param('max_inputs', (), 'largest absolute sample of each input, m numbers '
+              f'(empty = {MAX_INPUT:g} each)', kind='float_list', minimum=0.0,
+              min_exclusive=True),
     )
     linear = True
 
@@ -80,6 +89,13 @@ class LTI(Model):
                 'initial_state', list(x0), f'a list of length {n} (one number per state), '
                 f'got length {len(x0)}; or empty for zeros')
         self._x0 = np.array(x0, dtype=float) if x0 else np.zeros(n)
+        limits = p['max_inputs']
+        if limits and len(limits) != m:
+            raise ParameterError(
+                'max_inputs', list(limits), f'a list of length {m} (one number per input), '
+                f'got length {len(limits)}; or empty for {MAX_INPUT:g} each')
+        limits = limits or (MAX_INPUT,) * m
+        self.input_ranges = {name: (-lim, lim) for name, lim in zip(self.input_names, limits)}
 
     def _shaped(self, key, rows, cols, row_what, col_what, empty_zeros=False):
         """Return parameter ``key`` as a ``rows x cols`` matrix, or raise."""

@@ -9,9 +9,13 @@ book's values in SI with the book's rounding (m = 40 lbm = 40/32.2 slug,
 k = 45 lbf/ft, c = 4 lbf s/ft): see ``config/table_example_2_2.yaml``.
 """
 
-from dynsim_ros.models.base import Model
+from dynsim_ros.models.base import input_limit, Model
 from dynsim_ros.settings.params import Param
 import numpy as np
+
+
+#: Default largest absolute force [N] of each input: about a tonne-force.
+MAX_FORCE = 1.0e4
 
 
 class Table(Model):
@@ -25,6 +29,8 @@ class Table(Model):
         Param('damping', 58.37561, 'total damping coefficient c', unit='N s/m', minimum=0.0),
         Param('initial_position', 0.0, 'displacement from equilibrium at start', unit='m'),
         Param('initial_velocity', 0.0, 'velocity at start', unit='m/s'),
+        input_limit('force', MAX_FORCE, 'N', 'absolute force'),
+        input_limit('disturbance', MAX_FORCE, 'N', 'absolute force'),
     )
     linear = True
     state_names = ('position', 'velocity')
@@ -32,6 +38,11 @@ class Table(Model):
     output_names = ('acceleration',)
     units = {'position': 'm', 'velocity': 'm/s', 'force': 'N', 'disturbance': 'N',
              'acceleration': 'm/s^2'}
+
+    def configure(self):
+        """Each input is in ``[-max_<input>, max_<input>]``."""
+        self.input_ranges = {n: (-self.params[f'max_{n}'], self.params[f'max_{n}'])
+                             for n in self.input_names}
 
     def matrices(self):
         """Return ``(A, B, C, D)``; the output is the acceleration."""

@@ -9,13 +9,17 @@ as the ``spill`` output.
 
 import math
 
-from dynsim_ros.models.base import Model
+from dynsim_ros.models.base import input_limit, Model
 from dynsim_ros.settings.params import Param, ParameterError
 import numpy as np
 
 
+#: Default largest inflow [m^3/s] of the tanks' valves: a large industrial valve.
+MAX_INFLOW = 10.0
+
+
 class Tank(Model):
-    """Single tank; state ``level`` [m], input ``inflow`` [m^3/s]."""
+    """Single tank; state ``level`` [m], input ``inflow`` [m^3/s] in ``[0, max_inflow]``."""
 
     name = 'tank'
     parameters = (
@@ -32,16 +36,17 @@ class Tank(Model):
               unit='m', minimum=0.0),
         Param('initial_level', 1.2192, 'level at start and after reset', unit='m',
               minimum=0.0),
+        input_limit('inflow', MAX_INFLOW, 'm^3/s', 'inflow'),
     )
     state_names = ('level',)
     input_names = ('inflow',)
     output_names = ('level', 'outflow', 'spill')
-    input_ranges = {'inflow': (0.0, math.inf)}
     units = {'level': 'm', 'inflow': 'm^3/s', 'outflow': 'm^3/s', 'spill': 'm^3/s'}
 
     def configure(self):
-        """Check that the initial level is within the rim."""
+        """Check that the initial level is within the rim; the inflow is in [0, max_inflow]."""
         p = self.params
+        self.input_ranges = {'inflow': (0.0, p['max_inflow'])}
         if p['max_level'] > 0.0 and p['initial_level'] > p['max_level']:
             raise ParameterError('initial_level', p['initial_level'],
                                  f"a level <= max_level ({p['max_level']:g}) [m]")

@@ -18,9 +18,8 @@ overshoot of a coarse step.  The default parameters are the book-like
 example 2.9 values of ``config/two_tank_example_2_9.yaml`` in SI.
 """
 
-import math
-
-from dynsim_ros.models.base import Model
+from dynsim_ros.models.base import input_limit, Model
+from dynsim_ros.models.tank import MAX_INFLOW
 from dynsim_ros.settings.params import Param
 import numpy as np
 
@@ -52,18 +51,20 @@ class TwoTank(Model):
               minimum=0.0),
         Param('initial_level2', 0.0, 'level of tank 2 at start and after reset', unit='m',
               minimum=0.0),
+        input_limit('inflow1', MAX_INFLOW, 'm^3/s', 'inflow'),
+        input_limit('inflow2', MAX_INFLOW, 'm^3/s', 'inflow'),
     )
     linear = True
     state_names = ('level1', 'level2')
     input_names = ('inflow1', 'inflow2')
     output_names = ('flow12', 'outflow', 'volume')
-    input_ranges = {'inflow1': (0.0, math.inf), 'inflow2': (0.0, math.inf)}
     units = {'level1': 'm', 'level2': 'm', 'inflow1': 'm^3/s', 'inflow2': 'm^3/s',
              'flow12': 'm^3/s', 'outflow': 'm^3/s', 'volume': 'm^3'}
 
     def configure(self):
-        """Note whether the tanks interact."""
+        """Note whether the tanks interact; each inflow is in ``[0, max_inflow<i>]``."""
         self._interacting = self.params['coupling'] == 'interacting'
+        self.input_ranges = {n: (0.0, self.params[f'max_{n}']) for n in self.input_names}
 
     def _flows(self, x):
         """Return ``(F12, F0)`` [m^3/s] from the levels clipped at zero."""

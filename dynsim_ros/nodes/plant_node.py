@@ -20,6 +20,7 @@ from dynsim_ros.nodes.common import (
     WARN_PERIOD)
 from dynsim_ros.nodes.diagnostics import StatusPublisher
 from dynsim_ros.runtime.diagnostics import input_key, NOT_AVAILABLE, PLANT, PlantKeys
+from dynsim_ros.runtime.frame_guard import advance_guarded, outputs_guarded
 from dynsim_ros.runtime.input_stream import InputStream
 from dynsim_ros.runtime.plant_health import (
     assess, FAULT, FINISHED, PAUSED, RUNNING, WAITING)
@@ -107,6 +108,7 @@ class PlantNode(Node):
         self._inputs = InputStream(
             self._input_names, [setup.model.input_range(n) for n in self._input_names],
             values['failsafe_inputs'], round(values['input_timeout'] * 1e9))
+        self._good_u = self._inputs.failsafe   # inputs of the last frame with a finite result
         self._fault = None
         self._finished = False
         self._window_running = False
@@ -221,6 +223,8 @@ class PlantNode(Node):
             model=setup.model if model_names & set(changed) else None,
             integrator=setup.integrator if 'integrator' in changed else None,
             policy=setup.policy if 'input_policy' in changed else None)
+        if model_names & set(changed):
+            self._inputs.ranges = tuple(setup.model.input_range(n) for n in self._input_names)
         self._report, self._accuracy = setup.report, setup.accuracy
         self._scheduler.max_catch_up = values['max_catch_up_frames']
         self._inputs.timeout = round(values['input_timeout'] * 1e9)
@@ -339,18 +343,27 @@ class PlantNode(Node):
         """Compute the next frame from the samples in force at its sample times."""
         sim = self._sim
         t0 = self._scheduler.stamp(sim.n)
-        h_ns = self._h_ns
         start = time.perf_counter()
         try:
-            with np.errstate(all='ignore'):
-                sim.advance(lambda c: self._inputs.sample(t0 + round(c * h_ns)))
+            finite, refused = advance_guarded(sim, self._inputs, t0, self._h_ns, self._good_u)
         except (ArithmeticError, ValueError) as err:
             self._set_fault(f'the model failed at t = {sim.t:.6g} s: {err}')
             return
         self._stats.record_frame(time.perf_counter() - start)
-        if not np.all(np.isfinite(sim.x)):
+        self._warn_refused(refused)
+        if not finite:
             self._set_fault(f'the state is not finite at t = {sim.t:.6g} s (frame {sim.n}): '
                             + self._format(self._states, sim.x))
+            return
+        self._good_u = self._inputs.sample(t0)
+
+    def _warn_refused(self, refused):
+        """Warn about samples refused because they made a frame's result not finite."""
+        for name, value in refused:
+            self.get_logger().warn(
+                f"input '{name}' sample {value!r} makes the frame's result not finite; "
+                f'ignored, the previous sample stays ({self._inputs.rejected[name]} rejected '
+                'so far)', throttle_duration_sec=WARN_PERIOD)
 
     def _run_frame(self, n):
         """Publish frame ``n`` (computing it first if it is not yet)."""
@@ -359,14 +372,13 @@ class PlantNode(Node):
             self._advance()
         if self._fault is not None or n % self._params['publish_every']:
             return
-        u = self._inputs.sample(self._scheduler.stamp(n))
-        with np.errstate(all='ignore'):
-            try:
-                y = sim.outputs(u)
-                dx = sim.derivative(u)
-            except (ArithmeticError, ValueError) as err:
-                self._set_fault(f'the model failed at t = {sim.t:.6g} s: {err}')
-                return
+        try:
+            _, y, dx, refused = outputs_guarded(sim, self._inputs, self._scheduler.stamp(n),
+                                                self._good_u)
+        except (ArithmeticError, ValueError) as err:
+            self._set_fault(f'the model failed at t = {sim.t:.6g} s: {err}')
+            return
+        self._warn_refused(refused)
         if not (np.all(np.isfinite(y)) and np.all(np.isfinite(dx))):
             self._set_fault(f'the outputs or derivative are not finite at t = {sim.t:.6g} s '
                             f'(frame {n}): ' + self._format(self._outputs, y) + '; '

@@ -9,6 +9,8 @@ frame not after it (:attr:`Simulation.end_frame`); it does not advance
 beyond.
 """
 
+import copy
+
 import numpy as np
 
 
@@ -107,6 +109,17 @@ class Simulation:
         x = self.integrator.step(self.model, t, self.x, h, self.policy.input_at)
         self.x = self.model.constrain(np.asarray(x, dtype=float))
         self.n += 1
+
+    def snapshot(self):
+        """Return everything :meth:`advance` changes, for :meth:`restore`."""
+        return (self.x.copy(), self.n, copy.deepcopy(self.integrator),
+                copy.deepcopy(self.policy))
+
+    def restore(self, snapshot):
+        """Go back to a :meth:`snapshot` (state, frame, integrator and policy history)."""
+        x, self.n, integrator, policy = snapshot
+        self.x = x.copy()
+        self.integrator, self.policy = copy.deepcopy(integrator), copy.deepcopy(policy)
 
     def outputs(self, u):
         """Return the model outputs at the current frame for input ``u``."""

@@ -102,6 +102,26 @@ class InputStream:
         self.rejected[name] += 1
         return reason
 
+    def refuse(self, name, until, value):
+        """
+        Refuse the samples of ``name`` that arrived by ``until`` [ns]; ``value`` stays in force.
+
+        For a sample that passed :meth:`offer` but made a frame's result not
+        finite: the kept samples up to ``until`` become one sample of
+        ``value`` (the value in force before) with the arrival time of the
+        first of them, and the refusal is counted in :attr:`rejected`.
+        Later samples stay.
+        """
+        i = self._index[name]
+        times, values = self._times[i], self._values[i]
+        k = bisect.bisect_right(times, int(until))
+        if k == 0:
+            return
+        self._times[i] = [times[0]] + times[k:]
+        self._values[i] = [float(value)] + values[k:]
+        self.accepted[name] -= 1
+        self.rejected[name] += 1
+
     def latest(self, name):
         """Return ``(value, arrival time [ns])`` of the latest sample, or None."""
         i = self._index[name]

@@ -1,0 +1,93 @@
+"""
+Keep one frame's bad input from taking a plant down, without ROS.
+
+Every input sample a plant takes is finite and within the input's physical
+range, and its step size is stable; yet a frame's result can still be not
+finite: a model parameter that is huge, but finite, times an allowed input
+overflows (an ``lti`` with ``b = 1e303`` and an input of 10).  That is the
+input's doing, not the model's.  So when a frame's state (or its outputs
+and derivative) is not finite, the frame is computed again with the inputs
+of the last good frame in place of the samples that differ from them; those
+samples are refused and counted like any other bad sample.  Only when the
+result is still not finite (the model diverges on its own, or its
+parameters overflow with any input) does the plant enter its fault state.
+"""
+
+import numpy as np
+
+
+def _finite(*arrays):
+    """Return whether every value of every array is finite."""
+    return all(np.all(np.isfinite(a)) for a in arrays)
+
+
+def _refuse_differing(inputs, until, used, good):
+    """Refuse the samples in force by ``until`` that differ from ``good``; return them."""
+    refused = []
+    for i, name in enumerate(inputs.names):
+        if used[i] != good[i]:
+            inputs.refuse(name, until, good[i])
+            refused.append((name, float(used[i])))
+    return refused
+
+
+def advance_guarded(sim, inputs, t0, h_ns, good):
+    """
+    Advance ``sim`` one frame from the samples of ``inputs``, guarding its result.
+
+    Parameters
+    ----------
+    sim : dynsim_ros.numerics.simulation.Simulation
+        The plant's simulation.
+    inputs : dynsim_ros.runtime.input_stream.InputStream
+        Its input samples.
+    t0 : int
+        Clock time of the frame's start [ns].
+    h_ns : int
+        Frame length [ns].
+    good : numpy.ndarray
+        The input vector of the last frame whose result was finite.
+
+    Returns
+    -------
+    (bool, list of (str, float))
+        Whether the new state is finite, and the samples refused on the way
+        (input name, value).  Model errors (ArithmeticError, ValueError)
+        propagate.
+
+    """
+    times = [t0 + round(c * h_ns) for c in sim.sample_times()]
+    snapshot = sim.snapshot()
+    with np.errstate(all='ignore'):
+        sim.advance(lambda c: inputs.sample(t0 + round(c * h_ns)))
+        if _finite(sim.x):
+            return True, []
+        refused = []
+        for t in times:
+            refused += _refuse_differing(inputs, max(times), inputs.sample(t), good)
+        if not refused:
+            return False, []
+        sim.restore(snapshot)
+        sim.advance(lambda c: inputs.sample(t0 + round(c * h_ns)))
+        return _finite(sim.x), refused
+
+
+def outputs_guarded(sim, inputs, t, good):
+    """
+    Return ``(u, y, dx, refused)`` at the current frame for the samples in force at ``t``.
+
+    ``y`` and ``dx`` are the outputs and the derivative; when they are not
+    finite, the samples that differ from ``good`` are refused (see
+    :func:`advance_guarded`) and both are computed again.  The caller checks
+    that the final ``y`` and ``dx`` are finite.
+    """
+    with np.errstate(all='ignore'):
+        u = inputs.sample(t)
+        y, dx = sim.outputs(u), sim.derivative(u)
+        if _finite(y, dx):
+            return u, y, dx, []
+        refused = _refuse_differing(inputs, t, u, good)
+        if refused:
+            u = inputs.sample(t)
+            y, dx = sim.outputs(u), sim.derivative(u)
+        return u, y, dx, refused
