@@ -48,6 +48,12 @@ reports ``y(k) = x(k)``.  The parts act in this order:
    Dropout uses its own random stream (also from ``seed``), so it does not
    change the noise sequence.
 
+8. **Fault**: ``fault`` (default ``none``) and its ``fault_*`` parameters
+   act on the measurement as reported, see :mod:`dynsim_ros.faults.sensor`;
+   its noise is a third random stream from ``seed``.  A change of ``fault``
+   starts the new fault at the next sample; :meth:`SensorModel.reset`
+   restarts it.
+
 ``sample_time``, ``seed`` and ``delay`` fix the sensor's timing and random
 streams and cannot change after construction (:meth:`SensorModel.update`
 refuses them); the others can.
@@ -56,6 +62,7 @@ refuses them); the others can.
 import collections
 import math
 
+from dynsim_ros.faults.sensor import SENSOR_FAULT_PARAMETERS, SensorFault
 from dynsim_ros.models.base import Model
 from dynsim_ros.numerics.integrators import INTEGRATORS, make_integrator
 from dynsim_ros.numerics.integrators.stability import ray_limit
@@ -160,7 +167,7 @@ class SensorModel:
               minimum=0.0, read_only=True),
         Param('dropout_probability', 0.0, 'probability that a measurement is lost',
               minimum=0.0, maximum=1.0, max_exclusive=True),
-    )
+    ) + SENSOR_FAULT_PARAMETERS
 
     def __init__(self, **values):
         self.params = self.validate(values)
@@ -257,6 +264,7 @@ class SensorModel:
         new = self.validate({**self.params, **values})
         rebuild = any(new[k] != self.params[k] for k in ('gain', 'time_constant', 'integrator'))
         self.params = new
+        self.fault.start(new['fault'])
         if rebuild:
             self._build_lag()
 
@@ -290,9 +298,11 @@ class SensorModel:
         (the same sequences again when ``seed >= 0``).
         """
         seed = self.params['seed']
-        streams = np.random.SeedSequence(seed if seed >= 0 else None).spawn(2)
+        streams = np.random.SeedSequence(seed if seed >= 0 else None).spawn(3)
         self._noise_rng = np.random.default_rng(streams[0])
         self._dropout_rng = np.random.default_rng(streams[1])
+        self.fault = SensorFault(np.random.default_rng(streams[2]))
+        self.fault.start(self.params['fault'])
         self._line = collections.deque()
         self._xs = None
         if self._lag is not None:
@@ -320,8 +330,8 @@ class SensorModel:
         -------
         float or None
             The measurement reported at this sample, or ``None`` when there
-            is none: it was lost to dropout, or the delay line is still
-            filling (the first ``delay`` samples).
+            is none: it was lost to dropout (or a ``dropout`` fault), or the
+            delay line is still filling (the first ``delay`` samples).
 
         Raises
         ------
@@ -355,9 +365,10 @@ class SensorModel:
 
         self._line.append(y)
         if len(self._line) <= self._delay_samples:
-            return None
-        y = self._line.popleft()
-        if lost:
-            self.dropped += 1
-            return None
-        return y
+            y = None
+        else:
+            y = self._line.popleft()
+            if lost:
+                self.dropped += 1
+                y = None
+        return self.fault.apply(y, p)
