@@ -2,7 +2,7 @@
 
 import math
 
-from dynsim_ros.faults.actuator import ActuatorFault, actuator_parameters, fault_settings
+from dynsim_ros.faults.actuator import actuator_parameters, ActuatorFault, fault_settings
 from dynsim_ros.sensors import SensorModel
 from dynsim_ros.settings.params import ParameterError, validate_all
 import pytest
@@ -14,7 +14,7 @@ def faulted(kind, samples, settings=SETTINGS, before=(0.0, 3.0), start=1.0):
     """Return the outputs of a fault started at ``start`` for ``(t, u)`` samples after it."""
     fault = ActuatorFault('u')
     fault.apply(before[1], before[0])           # the actuator's value before the fault
-    fault.set(kind, settings, start)
+    fault.start(kind, settings, start)
     return [fault.apply(u, t) for t, u in samples]
 
 
@@ -34,7 +34,7 @@ def test_stuck_holds_the_value_at_the_start():
 def test_stuck_without_history_holds_the_first_sample():
     """No value yet when the fault began: the first sample after it is held."""
     fault = ActuatorFault('u')
-    fault.set('stuck', SETTINGS, 0.0)
+    fault.start('stuck', SETTINGS, 0.0)
     assert [fault.apply(u, t) for t, u in SAMPLES] == [1.0] * 4
 
 
@@ -54,7 +54,7 @@ def test_rate_limit_same_instant_twice_gives_the_same_value():
     """A frame asked twice for its input (a retry) sees one value."""
     fault = ActuatorFault('u')
     fault.apply(0.0, 0.0)
-    fault.set('rate_limit', SETTINGS, 0.0)
+    fault.start('rate_limit', SETTINGS, 0.0)
     assert fault.apply(10.0, 1.0) == 0.5 and fault.apply(10.0, 1.0) == 0.5
     assert fault.apply(10.0, 2.0) == 1.0
 
@@ -73,12 +73,12 @@ def test_loss_scales_by_effectiveness():
 def test_changing_only_settings_keeps_the_start():
     """A new rate keeps the fault's start time and its state."""
     fault = ActuatorFault('u')
-    fault.set('stuck', SETTINGS, 2.0)
+    fault.start('stuck', SETTINGS, 2.0)
     fault.apply(1.0, 2.0)
-    fault.set('stuck', {**SETTINGS, 'rate': 9.0}, 5.0)
+    fault.start('stuck', {**SETTINGS, 'rate': 9.0}, 5.0)
     assert fault.since == 2.0 and fault.apply(7.0, 6.0) == 1.0
     assert fault.describe() == 'stuck since t = 2 s'
-    fault.set('none', SETTINGS, 7.0)
+    fault.start('none', SETTINGS, 7.0)
     assert not fault.active and fault.describe() == 'none' and fault.apply(7.0, 8.0) == 7.0
 
 
@@ -86,7 +86,7 @@ def test_saturation_with_low_above_high_is_refused():
     """fault_low > fault_high names both parameters."""
     fault = ActuatorFault('force')
     with pytest.raises(ParameterError, match='force.fault_high.*force.fault_low'):
-        fault.set('saturation', {**SETTINGS, 'low': 3.0}, 0.0)
+        fault.start('saturation', {**SETTINGS, 'low': 3.0}, 0.0)
     assert fault.kind == 'none'
 
 

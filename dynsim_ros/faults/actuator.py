@@ -104,7 +104,7 @@ class ActuatorFault:
         self._last = None
         self._held = None
 
-    def set(self, kind, settings, t):
+    def start(self, kind, settings, t):
         """
         Put fault ``kind`` with ``settings`` in force from time ``t`` [s].
 
