@@ -27,6 +27,7 @@ The node parameters of input ``<input>`` are :func:`actuator_parameters`:
 import math
 
 from dynsim_ros.settings.params import Param, ParameterError
+import numpy as np
 
 #: The actuator fault kinds, ``none`` first.
 ACTUATOR_FAULTS = ('none', 'stuck', 'saturation', 'rate_limit', 'deadband', 'loss')
@@ -66,7 +67,7 @@ def fault_settings(name, values):
 
 def check_settings(name, kind, settings):
     """Raise ParameterError for settings that cannot work (``fault_low > fault_high``)."""
-    if kind == 'saturation' and settings['low'] > settings['high']:
+    if settings['low'] > settings['high']:
         raise ParameterError(f'{name}.fault_high', settings['high'],
                              f"a number >= {name}.fault_low ({settings['low']:g})")
 
@@ -164,3 +165,58 @@ class ActuatorFault:
             y = u
         self._last = (float(t), y)
         return y
+
+
+class ActuatorFaults:
+    """
+    The faults of every input of a plant, as one callable.
+
+    ``faults(u, t_ns)`` returns the input vector the model gets for the
+    received vector ``u`` at clock time ``t_ns`` [ns].
+
+    Parameters
+    ----------
+    names : sequence of str
+        The inputs, in the model's order.
+
+    """
+
+    def __init__(self, names):
+        self.faults = [ActuatorFault(name) for name in names]
+
+    def configure(self, values, t):
+        """
+        Put the faults of node parameter ``values`` in force from time ``t`` [s].
+
+        Returns
+        -------
+        list of (ActuatorFault, str)
+            The faults whose kind changed, with their previous kind.
+
+        """
+        changed = []
+        for fault in self.faults:
+            before = fault.kind
+            fault.start(*fault_settings(fault.name, values), t)
+            if fault.kind != before:
+                changed.append((fault, before))
+        return changed
+
+    def check(self, values):
+        """Raise ParameterError for fault settings in ``values`` that cannot work."""
+        for fault in self.faults:
+            check_settings(fault.name, *fault_settings(fault.name, values))
+
+    def active(self):
+        """Return the faults in force."""
+        return [f for f in self.faults if f.active]
+
+    def reset(self):
+        """Forget every actuator's history (the faults stay)."""
+        for fault in self.faults:
+            fault.reset()
+
+    def __call__(self, u, t_ns):
+        """Return what the model gets for the received samples ``u`` at ``t_ns`` [ns]."""
+        t = t_ns * 1e-9
+        return np.array([f.apply(v, t) for f, v in zip(self.faults, u)], dtype=float)

@@ -14,6 +14,7 @@ User manual (topics, services, parameters, timing, diagnostics keys):
 import sys
 import time
 
+from dynsim_ros.faults.actuator import ActuatorFaults
 from dynsim_ros.models import model_class, MODELS
 from dynsim_ros.nodes.common import (
     ParameterBinding, params_files, refuse_unknown_overrides, run_node, StartupError,
@@ -28,7 +29,7 @@ from dynsim_ros.runtime.scheduling import FrameScheduler
 from dynsim_ros.runtime.timing_stats import TimingStats
 from dynsim_ros.settings.paramfile import ParamFileError, read_blocks
 from dynsim_ros.settings.params import ParameterError
-from dynsim_ros.settings.plant import all_parameters
+from dynsim_ros.settings.plant import all_parameters, fault_parameters
 from dynsim_ros.settings.plant_setup import setup_plant, UNSTABLE_NOTE
 import numpy as np
 from rclpy.clock import Clock, ClockType, JumpThreshold
@@ -94,10 +95,14 @@ class PlantNode(Node):
                                        in self._parameter_overrides.items()})
         self._params = ParameterBinding(self, specs, check=self._check,
                                         on_change=self._on_change)
-        refuse_unknown_overrides(self, f'the {plant} plant node')
         values = self._params.values
         setup = self._build(values)
         self._report, self._accuracy = setup.report, setup.accuracy
+        self._actuators = ActuatorFaults(setup.model.input_names)
+        self._fault_params = ParameterBinding(
+            self, fault_parameters(setup.model), check=self._actuators.check,
+            on_change=lambda changed: self._configure_faults())
+        refuse_unknown_overrides(self, f'the {plant} plant node')
         self._h = setup.step_size
         self._h_ns = round(self._h * 1e9)
         self._sim = setup.simulation
@@ -109,6 +114,7 @@ class PlantNode(Node):
             self._input_names, [setup.model.input_range(n) for n in self._input_names],
             values['failsafe_inputs'], round(values['input_timeout'] * 1e9))
         self._good_u = self._inputs.failsafe   # inputs of the last frame with a finite result
+        self._configure_faults()
         self._fault = None
         self._finished = False
         self._window_running = False
@@ -234,6 +240,17 @@ class PlantNode(Node):
         if setup.warning:
             self.get_logger().warn(setup.warning)
 
+    def _configure_faults(self):
+        """Put the actuator faults of the parameters in force now; log each change once."""
+        t = self._now() * 1e-9
+        for fault, before in self._actuators.configure(self._fault_params.values, t):
+            if fault.active:
+                self.get_logger().warn(f"actuator fault on input '{fault.name}': "
+                                       f'{fault.describe()}')
+            else:
+                self.get_logger().info(f"actuator fault '{before}' on input '{fault.name}' "
+                                       f'cleared at t = {t:.6g} s')
+
     # ------------------------------------------------------------------ inputs
 
     def _now(self):
@@ -345,7 +362,8 @@ class PlantNode(Node):
         t0 = self._scheduler.stamp(sim.n)
         start = time.perf_counter()
         try:
-            finite, refused = advance_guarded(sim, self._inputs, t0, self._h_ns, self._good_u)
+            finite, refused = advance_guarded(sim, self._inputs, t0, self._h_ns, self._good_u,
+                                              self._actuators)
         except (ArithmeticError, ValueError) as err:
             self._set_fault(f'the model failed at t = {sim.t:.6g} s: {err}')
             return
@@ -374,7 +392,7 @@ class PlantNode(Node):
             return
         try:
             _, y, dx, refused = outputs_guarded(sim, self._inputs, self._scheduler.stamp(n),
-                                                self._good_u)
+                                                self._good_u, self._actuators)
         except (ArithmeticError, ValueError) as err:
             self._set_fault(f'the model failed at t = {sim.t:.6g} s: {err}')
             return
@@ -499,7 +517,10 @@ class PlantNode(Node):
         self._stale = stale_names
         with np.errstate(all='ignore'):
             notes = [] if self._fault else list(self._sim.model.health(self._sim.x))
-        level, message = assess(mode, self._fault, stale, window, window_running, notes)
+        injected = [f"actuator fault on input '{f.name}': {f.describe()}"
+                    for f in self._actuators.active()]
+        level, message = assess(mode, self._fault, stale, window, window_running, notes,
+                                injected)
         lateness = stats.lateness() or (None, None, None)
         compute = stats.compute() or (None, None)
         r = self._report
@@ -525,6 +546,8 @@ class PlantNode(Node):
             values += [(input_key(k.INPUT_AGE, name), inputs.age(name, now)),
                        (input_key(k.INPUT_STALE, name), inputs.stale(name, now)),
                        (input_key(k.INPUT_REJECTED, name), inputs.rejected[name])]
+        values += [(input_key(k.ACTUATOR_FAULT, f.name), f.describe())
+                   for f in self._actuators.faults]
         values += [(k.MODEL_HEALTH, '; '.join(notes) or 'ok'), (k.FAULT, self._fault or '')]
         return level, message, values
 

@@ -51,6 +51,8 @@ class SensorNode(Node):
             on_change=self._changed)
         refuse_unknown_overrides(self, 'the sensor node')
         self.sensor = SensorModel(**_model_values(self._binding.values))
+        self._fault_since = None
+        self._note_fault('none')
         self._latest = None
         self._last_input = None
         self.received = 0
@@ -67,9 +69,35 @@ class SensorNode(Node):
 
     def _changed(self, changed):
         """Apply accepted run-time changes to the sensor model (next sample on)."""
+        before = self.sensor.params['fault']
         values = _model_values(changed)
         if values:
             self.sensor.update(**values)
+        self._note_fault(before)
+
+    def _note_fault(self, before):
+        """Log a change of the sensor fault once and note when it began."""
+        kind = self.sensor.params['fault']
+        if kind == before:
+            return
+        now = self.get_clock().now().nanoseconds * 1e-9
+        self._fault_since = None if kind == 'none' else now
+        if kind == 'none':
+            self.get_logger().info(f"sensor fault '{before}' cleared at t = {now:.6g} s")
+        else:
+            self.get_logger().warning(f'sensor fault: {self.fault_description()}')
+
+    def fault_description(self):
+        """Return the sensor fault in force, e.g. ``drift 0.01/s since t = 3 s``, or ``none``."""
+        p = self.sensor.params
+        kind = p['fault']
+        if kind == 'none':
+            return 'none'
+        detail = {'offset': f" {p['fault_offset']:g}",
+                  'drift': f" {p['fault_drift_rate']:g}/s", 'gain': f" x{p['fault_gain']:g}",
+                  'noise': f" stddev {p['fault_noise_stddev']:g}",
+                  'spike': f" {p['fault_spike']:g}"}.get(kind, '')
+        return f'{kind}{detail} since t = {self._fault_since:.6g} s'
 
     def _on_input(self, msg):
         """Keep the latest finite input; count and warn about the others."""
@@ -123,6 +151,8 @@ class SensorNode(Node):
             problems.append(f'input stale ({age:.3g} s old)')
         if new_rejected:
             problems.append(f'{new_rejected} non-finite input sample(s) ignored')
+        if self.sensor.params['fault'] != 'none':
+            problems.insert(0, f'sensor fault: {self.fault_description()}')
         level = WARN if problems else OK
         message = '; '.join(problems) or 'measuring'
 
@@ -139,6 +169,8 @@ class SensorNode(Node):
             k.PUBLISHED: self.published,
             k.DROPPED: self.sensor.dropped,
             k.REJECTED: self.rejected,
+            k.FAULT: self.fault_description(),
+            k.SUPPRESSED: self.sensor.fault.suppressed,
         }
         self._status_pub.publish(level, message, values)
 

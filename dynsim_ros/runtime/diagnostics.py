@@ -67,6 +67,7 @@ class PlantKeys:
     INPUT_AGE = 'input_age'
     INPUT_STALE = 'input_stale'
     INPUT_REJECTED = 'input_rejected'
+    ACTUATOR_FAULT = 'actuator_fault'
     MODEL_HEALTH = 'model_health'
     FAULT = 'fault'
 
@@ -84,6 +85,8 @@ class SensorKeys:
     PUBLISHED = 'published'
     DROPPED = 'dropped'
     REJECTED = 'rejected'
+    FAULT = 'fault'
+    SUPPRESSED = 'suppressed'
 
 
 class ControllerKeys:

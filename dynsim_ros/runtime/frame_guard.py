@@ -31,7 +31,12 @@ def _refuse_differing(inputs, until, used, good):
     return refused
 
 
-def advance_guarded(sim, inputs, t0, h_ns, good):
+def _as_is(u, t):
+    """Return the input vector unchanged (no actuator faults)."""
+    return u
+
+
+def advance_guarded(sim, inputs, t0, h_ns, good, actuators=_as_is):
     """
     Advance ``sim`` one frame from the samples of ``inputs``, guarding its result.
 
@@ -47,6 +52,9 @@ def advance_guarded(sim, inputs, t0, h_ns, good):
         Frame length [ns].
     good : numpy.ndarray
         The input vector of the last frame whose result was finite.
+    actuators : callable, optional
+        ``actuators(u, t)`` returns what the model gets for the received
+        samples ``u`` at clock time ``t`` [ns] (the actuator faults).
 
     Returns
     -------
@@ -59,7 +67,8 @@ def advance_guarded(sim, inputs, t0, h_ns, good):
     times = [t0 + round(c * h_ns) for c in sim.sample_times()]
     snapshot = sim.snapshot()
     with np.errstate(all='ignore'):
-        sim.advance(lambda c: inputs.sample(t0 + round(c * h_ns)))
+        sim.advance(lambda c: actuators(inputs.sample(t0 + round(c * h_ns)),
+                                        t0 + round(c * h_ns)))
         if _finite(sim.x):
             return True, []
         refused = []
@@ -68,26 +77,30 @@ def advance_guarded(sim, inputs, t0, h_ns, good):
         if not refused:
             return False, []
         sim.restore(snapshot)
-        sim.advance(lambda c: inputs.sample(t0 + round(c * h_ns)))
+        sim.advance(lambda c: actuators(inputs.sample(t0 + round(c * h_ns)),
+                                        t0 + round(c * h_ns)))
         return _finite(sim.x), refused
 
 
-def outputs_guarded(sim, inputs, t, good):
+def outputs_guarded(sim, inputs, t, good, actuators=_as_is):
     """
     Return ``(u, y, dx, refused)`` at the current frame for the samples in force at ``t``.
 
-    ``y`` and ``dx`` are the outputs and the derivative; when they are not
+    ``u`` is what the model gets (after ``actuators``, as in
+    :func:`advance_guarded`), ``y`` and ``dx`` are the outputs and the
+    derivative; when they are not
     finite, the samples that differ from ``good`` are refused (see
     :func:`advance_guarded`) and both are computed again.  The caller checks
     that the final ``y`` and ``dx`` are finite.
     """
     with np.errstate(all='ignore'):
-        u = inputs.sample(t)
+        raw = inputs.sample(t)
+        u = actuators(raw, t)
         y, dx = sim.outputs(u), sim.derivative(u)
         if _finite(y, dx):
             return u, y, dx, []
-        refused = _refuse_differing(inputs, t, u, good)
+        refused = _refuse_differing(inputs, t, raw, good)
         if refused:
-            u = inputs.sample(t)
+            u = actuators(inputs.sample(t), t)
             y, dx = sim.outputs(u), sim.derivative(u)
         return u, y, dx, refused

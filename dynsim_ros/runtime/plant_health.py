@@ -13,7 +13,8 @@ message, with these thresholds (the levels of
   value; or the plant slipped (fell more than ``max_catch_up_frames``
   behind and dropped frames) in the last monitoring window; or the clock
   went backwards in it; or, while running for the whole window, the
-  real-time factor was off 1 by more than ``RTF_TOLERANCE``.
+  real-time factor was off 1 by more than ``RTF_TOLERANCE``; or an
+  injected actuator fault is in force (:mod:`dynsim_ros.faults.actuator`).
 - ``OK`` when finished (the model's stop time is reached; nothing runs).
 - ``OK`` otherwise: running, paused or waiting for the clock; physical
   notes of the model (a tank empty or at its rim) are added to the
@@ -31,7 +32,8 @@ RUNNING, PAUSED, WAITING, FAULT = 'running', 'paused', 'waiting for clock', 'fau
 FINISHED = 'finished'
 
 
-def assess(mode, fault=None, stale=(), window=None, window_running=False, notes=()):
+def assess(mode, fault=None, stale=(), window=None, window_running=False, notes=(),
+           injected=()):
     """
     Return ``(level, message)`` for a plant.
 
@@ -50,13 +52,15 @@ def assess(mode, fault=None, stale=(), window=None, window_running=False, notes=
         judged only then).
     notes : sequence of str
         The model's physical notes (``Model.health``).
+    injected : sequence of str
+        One description per injected fault in force.
 
     """
     if fault is not None or mode == FAULT:
         return ERROR, f'fault: {fault or "unknown"}; call reset'
     if mode == FINISHED:
         return OK, 'finished: reached the stop time of the model; call reset to run again'
-    reasons = list(stale)
+    reasons = list(injected) + list(stale)
     if window is not None:
         if window.slips:
             reasons.append(f'slipped {window.slips} time(s) in the last window '

@@ -8,6 +8,7 @@ bound is written here only.
 
 import dataclasses
 
+from dynsim_ros.faults.actuator import actuator_parameters
 from dynsim_ros.models import model_class
 from dynsim_ros.numerics.integrators import INTEGRATORS
 from dynsim_ros.numerics.policies import STREAM_POLICIES
@@ -114,6 +115,17 @@ def model_values(plant, values):
     """Return those of ``values`` that are the model's own parameters."""
     names = {spec.name for spec in model_parameters(plant, values)}
     return {k: v for k, v in values.items() if k in names}
+
+
+def fault_parameters(model):
+    """
+    Return the actuator fault parameters of every input of ``model`` (``<input>.fault``, ...).
+
+    They depend on the model's input names, units and ranges, so the node
+    declares them once its model is built.
+    """
+    return tuple(spec for name in model.input_names for spec in actuator_parameters(
+        name, model.unit(name), *model.input_range(name)))
 
 
 def validate(plant, values):
