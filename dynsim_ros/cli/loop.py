@@ -44,7 +44,8 @@ from dynsim_ros.cli.common import OneLineParser
 from dynsim_ros.loop import offline
 from dynsim_ros.loop.evaluation import evaluate, EvaluationError
 from dynsim_ros.loop.report import format_report, format_summary
-from dynsim_ros.loop.scenario import load_scenario, SCENARIO_NAMES, ScenarioError
+from dynsim_ros.loop.scenario import (
+    FAULT_SCENARIO_NAMES, load_scenario, SCENARIO_NAMES, ScenarioError)
 from dynsim_ros.settings.params import ParameterError
 
 OK, SPEC_FAILED, CONFIG_ERROR, UNHEALTHY, INTERRUPTED = 0, 1, 2, 3, 130
@@ -59,7 +60,8 @@ def parser():
         epilog='exit status: 0 healthy, 1 requirement failed (--strict), 2 usage or '
         'configuration error, 3 run not healthy')
     p.add_argument('scenarios', nargs='+', metavar='SCENARIO',
-                   help=f"{', '.join(SCENARIO_NAMES)} or all")
+                   help=f"{', '.join(SCENARIO_NAMES + FAULT_SCENARIO_NAMES)} or all "
+                   f"(all = {', '.join(SCENARIO_NAMES)})")
     p.add_argument('--duration', type=float, metavar='SECONDS',
                    help='seconds judged after the step (default: the scenario file)')
     p.add_argument('--params-file', action='append', default=[], metavar='FILE',
@@ -86,9 +88,10 @@ def _names(args, p):
     names = []
     for name in args.scenarios:
         names += list(SCENARIO_NAMES) if name == 'all' else [name]
-    unknown = [n for n in names if n not in SCENARIO_NAMES]
+    unknown = [n for n in names if n not in SCENARIO_NAMES + FAULT_SCENARIO_NAMES]
     if unknown:
-        p.error(f"unknown scenario '{unknown[0]}'; scenarios: {', '.join(SCENARIO_NAMES)}, all")
+        p.error(f"unknown scenario '{unknown[0]}'; scenarios: "
+                f"{', '.join(SCENARIO_NAMES + FAULT_SCENARIO_NAMES)}, all")
     return list(dict.fromkeys(names))
 
 

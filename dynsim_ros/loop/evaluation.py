@@ -15,11 +15,15 @@ scenario's ``duration``; times are measured from the step.
   plant, offline, with the controller off (the caller passes it).
 - The command range (``command_min``/``command_max``) is checked on every
   command of the run, before the step too.
+- Each scheduled fault gets its :class:`dynsim_ros.loop.fault_schedule.Effect`:
+  the settling band is ``settling_threshold`` times the step (setpoint) or
+  the passive peak (disturbance).
 """
 
 from dataclasses import dataclass, field
 import math
 
+from dynsim_ros.loop import fault_schedule
 from dynsim_ros.metrics import peak_abs, step_info
 import numpy as np
 
@@ -70,12 +74,15 @@ class Evaluation:
         ``peak_command``, ``command_min``, ``command_max``.
     verdicts : list of Verdict
         One per requirement of the scenario.
+    faults : list of dynsim_ros.loop.fault_schedule.Effect
+        One per scheduled fault.
 
     """
 
     step_time: float
     metrics: dict = field(default_factory=dict)
     verdicts: list = field(default_factory=list)
+    faults: list = field(default_factory=list)
 
     @property
     def passed(self):
@@ -176,4 +183,10 @@ def evaluate(scenario, trace, passive_peak=None):
         metrics['command_max'] = float(np.max(trace.command.v))
     else:
         metrics['command_min'] = metrics['command_max'] = math.nan
-    return Evaluation(step_time=t0, metrics=metrics, verdicts=verdicts(scenario.spec, metrics))
+    result = Evaluation(step_time=t0, metrics=metrics, verdicts=verdicts(scenario.spec, metrics))
+    if scenario.faults:
+        size = abs(step.final - step.initial) if step.kind == 'setpoint' \
+            else metrics.get('passive_peak', math.nan)
+        result.faults = fault_schedule.effects(
+            scenario.faults, trace, t0, scenario.settling_threshold * size, result.passed)
+    return result

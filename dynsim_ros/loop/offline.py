@@ -35,16 +35,25 @@ rest until the step, so this changes nothing).
 The controller node's behaviour is kept: before the first measurement it
 commands ``failsafe_command``; a plant input sample outside the input's
 range is ignored (the previous one stays), as the plant node does.
+
+Faults: the plant's actuator faults (its ``<input>.fault*`` parameters) act
+on the inputs each frame as in the plant node, and the sensor's as in the
+sensor node.  A scheduled fault (:mod:`dynsim_ros.loop.fault_schedule`)
+takes effect at the first frame at or after its time: its parameters are
+set on the plant's actuators or the sensor model then, which online is the
+frame whose step the runner's parameter set reaches first.
 """
 
 import math
 
 from dynsim_ros.control import controller_class
+from dynsim_ros.faults.actuator import ActuatorFaults
 from dynsim_ros.loop.traces import Series, Trace
 from dynsim_ros.metrics import peak_abs
 from dynsim_ros.numerics.signals import Signal
 from dynsim_ros.sensors.sensor_model import SensorModel
 from dynsim_ros.settings import plant as plant_settings
+from dynsim_ros.settings.params import validate_all
 from dynsim_ros.settings.plant_setup import setup_plant
 import numpy as np
 
@@ -67,7 +76,7 @@ def plant_setup(scenario):
 
     """
     values = {k: v for k, v in scenario.params['plant'].items()
-              if not k.startswith('qos_overrides.')}
+              if not k.startswith('qos_overrides.') and not plant_settings.is_fault_parameter(k)}
     return setup_plant(scenario.plant, plant_settings.validate(scenario.plant, values))
 
 
@@ -102,6 +111,7 @@ def check(scenario):
 
     """
     setup = plant_setup(scenario)
+    build_actuators(scenario, setup.model)
     build_sensor(scenario)
     build_controller(scenario)
     if scenario.disturbance_input:
@@ -123,6 +133,40 @@ def _value_of(sim, name):
         return lambda u: float(sim.outputs(u)[i])
     i = states.index(name)
     return lambda u: float(sim.x[i])
+
+
+def build_actuators(scenario, model):
+    """
+    Return the plant's :class:`ActuatorFaults` and its fault parameter values.
+
+    Raises
+    ------
+    dynsim_ros.settings.params.ParameterError
+        For a fault parameter of an input the plant does not have, or a bad value.
+
+    """
+    names = tuple(model.input_names)
+    specs = {s.name: s for s in plant_settings.fault_parameters(model)}
+    given = {k: v for k, v in scenario.params['plant'].items()
+             if plant_settings.is_fault_parameter(k)}
+    values = validate_all(specs.values(), given)
+    actuators = ActuatorFaults(names)
+    actuators.check(values)
+    actuators.configure(values, 0.0)
+    return actuators, values
+
+
+def _events(scenario, t_step, h):
+    """Return ``{frame: [(node, parameters), ...]}`` of the scheduled faults."""
+    events = {}
+    for fault in scenario.faults:
+        times = [(fault.start, fault.parameters)]
+        if fault.end is not None:
+            times.append((fault.end, fault.cleared))
+        for after, params in times:
+            n = int(math.ceil((t_step + after) / h - 1e-9))
+            events.setdefault(n, []).append((fault.node, params))
+    return events
 
 
 def run(scenario, transport='sample', duration=None, controller_on=True):
@@ -174,6 +218,8 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
     value = _value_of(sim, scenario.controlled_output)
     publish_every = int(scenario.plant_setting('publish_every'))
 
+    actuators, fault_values = build_actuators(scenario, sim.model)
+    events = _events(scenario, t_step, h)
     latest = setup.failsafe.copy()          # the latest accepted sample of every input
     measurement = None                      # the latest measurement the controller has
     latest_published = previous = None      # the last two published controlled outputs
@@ -188,10 +234,17 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
     with np.errstate(all='ignore'):
         for n in range(frames):
             t = n * h
+            t_ns = round(t * 1e9)
+            for node, params in events.get(n, ()):
+                if node == 'plant':
+                    fault_values.update(params)
+                    actuators.configure(fault_values, t)
+                else:
+                    sensor.update(**params)
             before = latest.copy()
             # The plant publishes frame n with the inputs in force at its start.
             if n % publish_every == 0:
-                y = value(before)
+                y = value(actuators(before, t_ns))
                 out.append((t, y))
                 previous, latest_published = latest_published, y
             if signal is not None and n % k_signal == 0:
@@ -215,7 +268,7 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
                     accept(i_cmd, command)
             if fresh is not None:
                 measurement = fresh
-            frame_input = before if delayed else latest.copy()
+            frame_input = actuators(before if delayed else latest.copy(), t_ns)
             sim.advance(lambda c, v=frame_input: v)
     note = (f"offline, transport '{transport}': " + (
         'one sample of delay on each hop (plant->sensor, sensor->controller, '

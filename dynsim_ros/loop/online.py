@@ -5,7 +5,9 @@ The closed loop of a scenario in real time, over ROS 2 topics between processes.
 (:mod:`dynsim_ros.loop.processes`), waits until each is connected to the
 monitor (:mod:`dynsim_ros.loop.monitor`), waits for the step and the
 scenario's duration after it, stops the nodes with SIGINT and judges the
-records (:mod:`dynsim_ros.loop.health`).  What is measured and when a run
+records (:mod:`dynsim_ros.loop.health`); scheduled faults
+(:mod:`dynsim_ros.loop.fault_schedule`) are parameter sets on the running
+nodes at their times after the step.  What is measured and when a run
 is healthy: ``doc/loop.md``.
 """
 
@@ -22,6 +24,8 @@ from dynsim_ros.loop.traces import Series, Trace
 from dynsim_ros.models import MODELS
 from dynsim_ros.settings import plant as plant_settings
 import numpy as np
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 
 #: Longest wait for one node to start and connect [s].
 START_TIMEOUT = 30.0
@@ -37,6 +41,7 @@ class _Run:
     def __init__(self, scenario, writer=None):
         self.scenario = scenario
         self.processes = []
+        self.clients = {}
         self.writer = writer
         origin = time.time_ns()
         self.logdir = pathlib.Path(tempfile.mkdtemp(prefix=f'dynsim_loop_{scenario.name}_'))
@@ -99,6 +104,28 @@ class _Run:
             got = fetch_parameters(self.monitor, fqn)
             values[fqn] = json.dumps(got, sort_keys=True) if got is not None else 'unknown'
         self.writer.add_metadata(PARAMS_RECORD, values)
+
+    def parameter_client(self, role):
+        """Return ``(fqn, client)`` of the parameter services of a node, ready to use."""
+        node_name = self.scenario.plant if role == 'plant' else role
+        fqn = self.scenario.fqn(node_name)
+        if fqn not in self.clients:
+            client = AsyncParameterClient(self.monitor, fqn)
+            self.wait(client.services_are_ready, START_TIMEOUT,
+                      f'the parameter services of {fqn}')
+            self.clients[fqn] = client
+        return fqn, self.clients[fqn]
+
+    def set_parameters(self, role, params):
+        """Set ``params`` on the running node of ``role`` (a scheduled fault); raise if refused."""
+        fqn, client = self.parameter_client(role)
+        future = client.set_parameters([
+            Parameter(k, value=list(v) if isinstance(v, tuple) else v)
+            for k, v in params.items()])
+        self.wait(future.done, START_TIMEOUT, f'{fqn} to answer a parameter change')
+        for name, result in zip(params, future.result().results):
+            if not result.successful:
+                raise OnlineError(f'{fqn} refused the scheduled {name}: {result.reason}')
 
     def stop(self):
         """Stop every node (last started first), the monitor and a recording; return exit codes."""
@@ -163,6 +190,8 @@ def run(scenario, log=None, writer=None):
                            START_TIMEOUT, 'the plant to receive commands')
             log(f'starting {launch.executable} as {scenario.fqn(launch.name)}')
             state.start(launch)
+        for role in sorted({fault.node for fault in scenario.faults}):
+            state.parameter_client(role)      # discovered before the step, not after
         source_started = state.monitor.now()
         if writer is not None:
             state.record_parameters()
@@ -186,6 +215,14 @@ def run(scenario, log=None, writer=None):
         log(f'step at {t_step - source_started:.3f} s after the last node connected; '
             f'recording {duration:g} s')
         end = t_step + duration + 3 * h
+        for when, fault, params in _fault_events(scenario, t_step):
+            if when >= end:
+                break
+            state.wait(lambda: state.monitor.now() >= when, duration + 10.0,
+                       f'the time of fault {fault.label}')
+            state.set_parameters(fault.node, params)
+            log(f'fault {fault.label}: set {params} at {state.monitor.now() - t_step:.3f} s '
+                'after the step')
         state.wait(lambda: state.monitor.now() >= end, duration + 10.0, 'the end of the run')
         # One more plant diagnostics, so that its counters cover the whole window.
         state.wait(lambda: any(a > end for a, *_ in list(state.monitor.records['diagnostics'])),
@@ -245,6 +282,16 @@ def judge(scenario, records, t_step, codes, logdir=None):
     if not health.healthy and logdir:
         health.problems.append(f'node logs: {logdir}')
     return trace, health
+
+
+def _fault_events(scenario, t_step):
+    """Return ``(time [s, monitor clock], fault, parameters)`` of the schedule, in order."""
+    events = []
+    for fault in scenario.faults:
+        events.append((t_step + fault.start, fault, fault.parameters))
+        if fault.end is not None:
+            events.append((t_step + fault.end, fault, fault.cleared))
+    return sorted(events, key=lambda event: event[0])
 
 
 def _trace(scenario, records):

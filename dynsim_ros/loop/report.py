@@ -91,6 +91,25 @@ def verdict_lines(evaluation, command_unit=''):
     return lines
 
 
+def fault_lines(scenario, evaluation):
+    """Return two lines per scheduled fault: what it was and what it did."""
+    unit = scenario.unit(scenario.controlled_output)
+    band = f'{scenario.settling_threshold * 100:g} %'
+    lines = []
+    for e in evaluation.faults:
+        if e.recovery_time is None:
+            back = 'lasted to the end of the run'
+        elif math.isnan(e.recovery_time):
+            back = f'not back within the {band} band by the end of the run'
+        else:
+            back = f'back within the {band} band {_num(e.recovery_time, "s")} after it ended'
+        lines += [f'  {e.fault.label}: {e.fault.describe()}',
+                  f'    largest |{scenario.controlled_output} - setpoint| while active '
+                  f'{_num(e.max_deviation, unit)}; {back}; requirements '
+                  + ('still held' if e.requirements_held else 'did not hold')]
+    return lines
+
+
 def health_lines(health):
     """Return the lines of an online run's real-time health (a loop.health.Health)."""
     d, k = health.plant, PlantKeys
@@ -188,6 +207,9 @@ def format_report(scenario, trace, evaluation, health=None, setup=None):
     lines += metric_lines(scenario, evaluation)
     lines.append('requirements:')
     lines += verdict_lines(evaluation, scenario.unit(scenario.command_input))
+    if evaluation.faults:
+        lines.append('faults:')
+        lines += fault_lines(scenario, evaluation)
     if health is not None:
         lines.append('real-time health:')
         lines += health_lines(health)

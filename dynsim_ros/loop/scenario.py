@@ -14,6 +14,7 @@ import math
 import pathlib
 
 from dynsim_ros.control import controller_class
+from dynsim_ros.loop import fault_schedule
 from dynsim_ros.models import MODELS
 from dynsim_ros.numerics.signals import Signal
 from dynsim_ros.sensors.sensor_model import SensorModel
@@ -43,7 +44,11 @@ SPEC_KEYS = {
 
 #: Keys of the ``dynsim_loop`` block besides ``spec.*``.
 LOOP_KEYS = ('description', 'plant', 'command_input', 'controlled_output',
-             'disturbance_input', 'duration', 'settling_threshold')
+             'disturbance_input', 'duration', 'settling_threshold', 'base')
+
+#: Scenarios shipped besides SCENARIO_NAMES, each a base scenario with scheduled faults
+#: (``loop NAME`` runs them; ``loop all`` does not).
+FAULT_SCENARIO_NAMES = ('aircraft_pitch_elevator_stuck', 'tank_level_sensor_drift')
 
 
 class ScenarioError(ValueError):
@@ -130,6 +135,12 @@ class Scenario:
     units : dict
         SI unit of each plant state, input and output, by name (from the
         plant model, see :meth:`dynsim_ros.models.base.Model.unit`).
+    base : str or None
+        The base scenario, whose namespace the nodes run in.
+    faults : tuple of dynsim_ros.loop.fault_schedule.ScheduledFault
+        The scheduled faults, in start order.
+    inputs : tuple of str
+        The plant model's inputs.
 
     """
 
@@ -145,11 +156,14 @@ class Scenario:
     description: str
     params: dict = field(default_factory=dict)
     units: dict = field(default_factory=dict)
+    base: str = None
+    faults: tuple = ()
+    inputs: tuple = ()
 
     @property
     def namespace(self):
-        """Return the scenario's namespace, ``/<name>``."""
-        return '/' + self.name
+        """Return the scenario's namespace, ``/<name>`` (``/<base>`` with a base)."""
+        return '/' + (self.base or self.name)
 
     def fqn(self, node_name):
         """Return the fully qualified name of a node of the scenario."""
@@ -336,6 +350,8 @@ def _check_node_keys(name, role, node_name, values, plant):
     """Refuse a parameter that the node would not have."""
     known = _known_keys(role, values, plant)
     for key in values:
+        if role == 'plant' and plant_settings.is_fault_parameter(key):
+            continue  # <input>.fault...: checked with the model (offline.build_actuators)
         if key not in known and not key.startswith('qos_overrides.'):
             raise ScenarioError(str(ParameterError(
                 key, values[key], f"unknown parameter of node '/{name}/{node_name}'; "
@@ -353,6 +369,8 @@ def _loop_settings(name, per_file):
         raise ScenarioError(f"scenario '{name}': no '{LOOP_BLOCK}' block with the runner's "
                             'settings (plant, command_input, controlled_output, duration)')
     for key, value in settings.items():
+        if key.startswith('faults.'):
+            continue  # checked by fault_schedule.parse
         if key.startswith('spec.'):
             if key[5:] not in SPEC_KEYS:
                 raise ScenarioError(str(ParameterError(
@@ -361,7 +379,7 @@ def _loop_settings(name, per_file):
         elif key not in LOOP_KEYS:
             raise ScenarioError(str(ParameterError(
                 key, value, f"a key of the '{LOOP_BLOCK}' block: " + ', '.join(
-                    LOOP_KEYS + ('spec.*',)))))
+                    LOOP_KEYS + ('spec.*', 'faults.*')))))
     return settings
 
 
@@ -410,11 +428,16 @@ def load_scenario(name, params_files=(), duration=None, path=None):
     """
     own = pathlib.Path(path) if path is not None else config_path(name)
     if not own.is_file():
-        known = ', '.join(SCENARIO_NAMES)
+        known = ', '.join(SCENARIO_NAMES + FAULT_SCENARIO_NAMES)
         raise ScenarioError(f"unknown scenario '{name}' (no file {own}); scenarios: {known}")
     files = (str(own),) + tuple(str(p) for p in params_files)
+    base = _base(name, own)
+    if base is not None:
+        files = (str(config_path(base)),) + files
     per_file = [_read(p) for p in files]
     settings = _loop_settings(name, per_file)
+    settings.pop('base', None)
+    namespace = '/' + (base or name)
 
     plant = settings.get('plant')
     if plant not in MODELS:
@@ -428,7 +451,7 @@ def load_scenario(name, params_files=(), duration=None, path=None):
     # not set), so that the plant presets (``tank: ...``) serve in a namespace.
     names = {node_name for _, node_name in roles} - {plant}
     for path_, blocks in zip(files, per_file):
-        _check_bare_keys(path_, blocks, names, '/' + name)
+        _check_bare_keys(path_, blocks, names, namespace)
     params = {}
     for role, node_name in roles:
         values = {}
@@ -438,7 +461,7 @@ def load_scenario(name, params_files=(), duration=None, path=None):
                     if key == plant:
                         values.update(block)
         for blocks in per_file:
-            values.update(node_parameters(blocks, f'/{name}/{node_name}'))
+            values.update(node_parameters(blocks, f'{namespace}/{node_name}'))
         _check_node_keys(name, role, node_name, values, plant)
         params[role] = values
 
@@ -457,9 +480,31 @@ def load_scenario(name, params_files=(), duration=None, path=None):
         settling_threshold=_number('settling_threshold',
                                    settings.get('settling_threshold', 0.02)),
         spec={k: float(v) for k, v in spec.items()},
-        description=str(settings.get('description', '')), params=params)
+        description=str(settings.get('description', '')), params=params, base=base)
     _check_wiring(scenario)
+    try:
+        scenario.faults = fault_schedule.parse(
+            settings, scenario.inputs, scenario.command_input)
+    except ParameterError as err:
+        raise ScenarioError(f"scenario '{name}': {err}") from None
     return scenario
+
+
+def _base(name, path):
+    """Return the ``base`` scenario named in the runner block of ``path``, or None."""
+    base = None
+    for key, params in _read(path):
+        if key.strip('/') == LOOP_BLOCK:
+            base = params.get('base', base)
+    if base is None:
+        return None
+    if base not in SCENARIO_NAMES:
+        raise ScenarioError(str(ParameterError(
+            f'{LOOP_BLOCK}.base', base, 'one of ' + ', '.join(SCENARIO_NAMES))))
+    if base == name:
+        raise ScenarioError(str(ParameterError(f'{LOOP_BLOCK}.base', base,
+                                               'another scenario than this one')))
+    return base
 
 
 def _check_wiring(scenario):
@@ -470,6 +515,7 @@ def _check_wiring(scenario):
     except ValueError as err:
         raise ScenarioError(f'plant {scenario.plant}: {err}') from None
     inputs = tuple(model.input_names)
+    scenario.inputs = inputs
     values = tuple(dict.fromkeys(tuple(model.state_names) + tuple(model.output_names)))
     scenario.units = {name: model.unit(name) for name in inputs + values}
     if scenario.command_input not in inputs:

@@ -8,7 +8,7 @@ bound is written here only.
 
 import dataclasses
 
-from dynsim_ros.faults.actuator import actuator_parameters
+from dynsim_ros.faults.actuator import ACTUATOR_FAULT_KEYS, actuator_parameters
 from dynsim_ros.models import model_class
 from dynsim_ros.numerics.integrators import INTEGRATORS
 from dynsim_ros.numerics.policies import STREAM_POLICIES
@@ -126,6 +126,15 @@ def fault_parameters(model):
     """
     return tuple(spec for name in model.input_names for spec in actuator_parameters(
         name, model.unit(name), *model.input_range(name)))
+
+
+#: Names after ``<input>.`` of the actuator fault parameters.
+FAULT_SUFFIXES = ('fault',) + tuple(f'fault_{k}' for k in ACTUATOR_FAULT_KEYS)
+
+
+def is_fault_parameter(name):
+    """Return whether ``name`` has the form of an actuator fault parameter, ``<input>.fault*``."""
+    return '.' in name and name.split('.', 1)[1] in FAULT_SUFFIXES
 
 
 def validate(plant, values):
