@@ -98,7 +98,7 @@ class Rig:
     def status_name(self, role):
         """Return the diagnostics status name of a node."""
         if role == 'controller':
-            return f"{self.launches[role].name}: controller"
+            return f'{self.launches[role].name}: controller'
         return f'{self.fqn(role)}: {role}'
 
     def start(self, role, extra=()):

@@ -33,7 +33,7 @@ CATCH_UP = 100
 def rig(tmp_path):
     """Yield the running tank loop (plant, sensor, controller) with an early step."""
     early = tmp_path / 'early_step.yaml'
-    early.write_text("/**/controller:\n  ros__parameters:\n"
+    early.write_text('/**/controller:\n  ros__parameters:\n'
                      "    setpoint_profile: 'step:0.0,0.2,1.0'\n"
                      '/**/tank:\n  ros__parameters:\n'
                      f'    max_catch_up_frames: {CATCH_UP}\n')
