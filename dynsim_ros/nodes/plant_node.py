@@ -545,7 +545,8 @@ class PlantNode(Node):
         for name in self._input_names:
             values += [(input_key(k.INPUT_AGE, name), inputs.age(name, now)),
                        (input_key(k.INPUT_STALE, name), inputs.stale(name, now)),
-                       (input_key(k.INPUT_REJECTED, name), inputs.rejected[name])]
+                       (input_key(k.INPUT_REJECTED, name), inputs.rejected[name]),
+                       (input_key(k.INPUT_ACCEPTED, name), inputs.accepted[name])]
         values += [(input_key(k.ACTUATOR_FAULT, f.name), f.describe())
                    for f in self._actuators.faults]
         values += [(k.MODEL_HEALTH, '; '.join(notes) or 'ok'), (k.FAULT, self._fault or '')]

@@ -67,6 +67,7 @@ class PlantKeys:
     INPUT_AGE = 'input_age'
     INPUT_STALE = 'input_stale'
     INPUT_REJECTED = 'input_rejected'
+    INPUT_ACCEPTED = 'input_accepted'
     ACTUATOR_FAULT = 'actuator_fault'
     MODEL_HEALTH = 'model_health'
     FAULT = 'fault'
