@@ -30,7 +30,7 @@ CASES = {
     'failsafe_out_of_range': (
         {'failsafe_inputs': '[-1.0]'},
         ["parameter 'failsafe_inputs' = [-1.0] is not allowed",
-         "values within each input's range (inflow: [0, inf])"]),
+         "values within each input's range (inflow: [0, 10])"]),
     'unstable_step': (
         {'area': '0.01', 'resistance': '0.01', 'outflow_model': 'linear',
          'integrator': 'rk4', 'step_size': '0.05', 'input_policy': 'hold'},
