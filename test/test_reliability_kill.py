@@ -53,6 +53,14 @@ def _status(rig, role, t, test):
     return next((s for s in rig.status_since(role, t) if test(s)), None)
 
 
+def _arrival(rig, role, t, test):
+    """Return when the first status of ``role`` after ``t`` passing ``test`` arrived."""
+    name = rig.status_name(role)
+    with rig.lock:
+        return next(at for at, (n, *rest) in rig.statuses if at > t and n == name
+                    and test(tuple(rest)))
+
+
 def _slips(rig):
     """Return the plant's slip count in its next diagnostics (slips at start-up count too)."""
     t = time.monotonic()
@@ -83,12 +91,15 @@ def test_controller_killed_plant_failsafe_no_frame_lost_loop_recovers(rig):
              'a plant status after input_timeout')
     late = rig.status_since('plant', killed + INPUT_TIMEOUT + DIAG_PERIOD)
     assert "input 'inflow' stale" in late[0][1], (first, late[:1])
+    warned = _arrival(rig, 'plant', killed, lambda s: "input 'inflow' stale" in s[1])
     restarted = time.monotonic()
     rig.start('controller')
     rig.wait(lambda: _status(rig, 'plant', restarted, lambda s: s[0] == 0
                              and s[2]['input_stale.inflow'] == 'false'), 20.0,
              'the plant to take commands again')
     _recovers(rig, restarted + 1.0)
+    print(f'\ncontroller killed: stale WARN after {warned - killed:.2f} s; level back within '
+          f'10 % {time.monotonic() - restarted:.2f} s after the restart')
     assert (_slips(rig), rig.frame_gaps(STEP_NS)) == (slips_before, [])
 
 
@@ -101,12 +112,15 @@ def test_sensor_killed_controller_goes_stale_loop_recovers(rig):
              10.0, "the controller's stale measurement")
     status = _status(rig, 'controller', killed, lambda s: s[2].get('stale') == 'true')
     assert status[0] >= 1 and 'measurement stale' in status[1]
+    warned = _arrival(rig, 'controller', killed, lambda s: s[2].get('stale') == 'true')
     restarted = time.monotonic()
     rig.start('sensor')
     rig.wait(lambda: _status(rig, 'controller', restarted + 1.0,
                              lambda s: s[2].get('stale') == 'false'), 20.0,
              'the controller to have measurements again')
     _recovers(rig, restarted + 1.0)
+    print(f'\nsensor killed: controller stale after {warned - killed:.2f} s; level back '
+          f'within 10 % {time.monotonic() - restarted:.2f} s after the restart')
     assert (_slips(rig), rig.frame_gaps(STEP_NS)) == (slips_before, [])
 
 
@@ -117,11 +131,14 @@ def test_plant_killed_sensor_warns_restarted_plant_runs_the_loop_again(rig):
     rig.kill('plant')
     rig.wait(lambda: _status(rig, 'sensor', killed + 0.5, lambda s: s[0] == 1
                              and 'stale' in s[1]), 10.0, "the sensor's stale WARN")
+    warned = _arrival(rig, 'sensor', killed, lambda s: s[0] == 1 and 'stale' in s[1])
     restarted = time.monotonic()
     rig.start('plant')
     # The new plant starts at its initial (empty) level and the loop fills it again.
     rig.wait(lambda: any(v < 0.01 for v in rig.values_since(restarted)), 20.0,
              'the restarted plant at its initial level')
     _recovers(rig, restarted)
+    print(f'\nplant killed: sensor stale WARN after {warned - killed:.2f} s; level back '
+          f'within 10 % {time.monotonic() - restarted:.2f} s after the restart')
     assert before == []
     assert _status(rig, 'sensor', time.monotonic() - 1.5, lambda s: s[0] == 0) is not None
