@@ -17,8 +17,9 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from dynsim_ros.loop.online import command_line
+from dynsim_ros.loop.processes import command_line
 from dynsim_ros.loop.scenario import load_scenario
+from dynsim_ros.runtime.diagnostics import status_name
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from sensor_msgs.msg import JointState
@@ -97,9 +98,7 @@ class Rig:
 
     def status_name(self, role):
         """Return the diagnostics status name of a node."""
-        if role == 'controller':
-            return f'{self.launches[role].name}: controller'
-        return f'{self.fqn(role)}: {role}'
+        return status_name(self.fqn(role), role)
 
     def start(self, role, extra=()):
         """Start the node of ``role``; return its process."""
