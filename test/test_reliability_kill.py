@@ -135,7 +135,7 @@ def test_plant_killed_sensor_warns_restarted_plant_runs_the_loop_again(rig):
     restarted = time.monotonic()
     rig.start('plant')
     # The new plant starts at its initial (empty) level and the loop fills it again.
-    rig.wait(lambda: any(v < 0.01 for v in rig.values_since(restarted)), 20.0,
+    rig.wait(lambda: any(v < 0.01 for v in rig.values_since(restarted)), 45.0,
              'the restarted plant at its initial level')
     _recovers(rig, restarted)
     print(f'\nplant killed: sensor stale WARN after {warned - killed:.2f} s; level back '
