@@ -6,8 +6,9 @@ NaN, +inf, -inf, an out-of-range -1 and 1e308 and one valid inflow ``V`` in
 turn to the tank plant's ``inflow``.  The plant (the installed executable,
 real clock, linear tank with ``zoh``, a catch-up budget of 1 s for the
 loaded shared machine) must keep real time (no slip, no missing frame),
-count every sample it took (accepted + rejected), refuse every bad one (its share of what arrived is the flood's 5/6, whatever DDS
-dropped on the way: dropping does not look at values), and its level must
+count every sample it took (accepted + rejected), refuse every bad one
+(its share of what arrived is the flood's 5/6, whatever DDS dropped on
+the way: dropping does not look at values), and its level must
 follow ``V`` exactly: every frame satisfies
 ``H(n+1) = e^(-h/tau) H(n) + R (1 - e^(-h/tau)) F`` with ``F`` 0 (before the
 first valid sample) or ``V``.  The achieved rate is printed.
