@@ -23,7 +23,8 @@ of mappings they do not), each with:
 
 Online the runner sets these parameters on the running node at those
 times; offline the loop applies them at the first frame at or after them,
-so both runs see the same schedule.  :func:`effects` measures each fault's
+so both runs see the same schedule (online some tens of milliseconds later,
+the time a parameter set takes).  :func:`effects` measures each fault's
 effect on the controlled output.
 """
 
