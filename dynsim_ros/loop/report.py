@@ -229,6 +229,7 @@ def format_summary(rows):
 
     """
     lines = ['== summary']
+    width = max([16] + [len(name) for name, _, _ in rows])
     for name, health, spec in rows:
-        lines.append(f'  {name:<16} run {health:<12} requirements {spec}')
+        lines.append(f'  {name:<{width}} run {health:<12} requirements {spec}')
     return lines
