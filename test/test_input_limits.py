@@ -12,7 +12,7 @@ import math
 from dynsim_ros.models import MODELS
 from dynsim_ros.models.lti import LTI
 from dynsim_ros.models.tank import Tank
-from dynsim_ros.numerics.integrators import make_integrator
+from dynsim_ros.numerics.integrators import INTEGRATORS, make_integrator
 from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.simulation import Simulation
 from dynsim_ros.runtime.frame_guard import advance_guarded, outputs_guarded
@@ -119,6 +119,26 @@ def test_frame_guard_outputs_refuse_the_overflowing_sample():
     u, y, dx, refused = outputs_guarded(sim, stream, 0, np.zeros(1))
     assert refused == [('u', 1e4)] and u[0] == 0.0
     assert y[0] == 2.0 and dx[0] == -2.0
+
+
+@pytest.mark.parametrize('method', sorted(INTEGRATORS))
+def test_snapshot_restore_gives_the_frame_as_if_never_tried(method):
+    """A frame tried with one input, restored and run with another equals running it once."""
+    model = LTI(a=[-1.0], b=[1.0], c=[1.0], initial_state=[1.0])
+
+    def sim():
+        return Simulation(model, make_integrator(method), make_policy('hold'), H)
+    tried, straight = sim(), sim()
+    for n in range(4):              # past a multistep method's start
+        tried.advance(lambda c: [0.5])
+        straight.advance(lambda c: [0.5])
+    snapshot = tried.snapshot()
+    tried.advance(lambda c: [1e4])
+    tried.restore(snapshot)
+    for u in (0.25, 0.75):
+        tried.advance(lambda c, u=u: [u])
+        straight.advance(lambda c, u=u: [u])
+    assert tried.n == straight.n and list(tried.x) == list(straight.x)
 
 
 def test_model_divergence_is_not_blamed_on_the_inputs():

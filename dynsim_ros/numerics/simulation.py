@@ -9,8 +9,6 @@ frame not after it (:attr:`Simulation.end_frame`); it does not advance
 beyond.
 """
 
-import copy
-
 import numpy as np
 
 
@@ -111,15 +109,16 @@ class Simulation:
         self.n += 1
 
     def snapshot(self):
-        """Return everything :meth:`advance` changes, for :meth:`restore`."""
-        return (self.x.copy(), self.n, copy.deepcopy(self.integrator),
-                copy.deepcopy(self.policy))
+        """Return everything :meth:`advance` changes, for :meth:`restore` (cheap)."""
+        return self.x, self.n, _attributes(self.integrator), _attributes(self.policy)
 
     def restore(self, snapshot):
-        """Go back to a :meth:`snapshot` (state, frame, integrator and policy history)."""
-        x, self.n, integrator, policy = snapshot
-        self.x = x.copy()
-        self.integrator, self.policy = copy.deepcopy(integrator), copy.deepcopy(policy)
+        """Go back to a :meth:`snapshot` of this simulation (same integrator and policy)."""
+        self.x, self.n, integrator, policy = snapshot
+        for obj, saved in ((self.integrator, integrator), (self.policy, policy)):
+            state = vars(obj)
+            state.clear()
+            state.update(_copied(saved))
 
     def outputs(self, u):
         """Return the model outputs at the current frame for input ``u``."""
@@ -157,3 +156,20 @@ class Simulation:
     def replace_integrator(self, integrator):
         """Use ``integrator`` from the next frame on, keeping the state and the time."""
         self.replace(integrator=integrator)
+
+
+def _attributes(obj):
+    """
+    Return a copy of the attributes of an integrator or policy, enough to restore it.
+
+    :meth:`Simulation.advance` replaces ``x`` and every attribute the
+    integrators and policies keep (histories are new lists, caches new
+    tuples) except the entries of a policy's per-frame dict, so a copy of
+    the attribute dict with its lists and dicts copied one level is enough.
+    """
+    return _copied(vars(obj))
+
+
+def _copied(state):
+    """Return ``state`` with its lists and dicts copied one level."""
+    return {k: v.copy() if isinstance(v, (list, dict)) else v for k, v in state.items()}
