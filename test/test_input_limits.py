@@ -12,7 +12,7 @@ import math
 from dynsim_ros.models import MODELS
 from dynsim_ros.models.lti import LTI
 from dynsim_ros.models.tank import Tank
-from dynsim_ros.numerics.integrators import INTEGRATORS, make_integrator
+from dynsim_ros.numerics.integrators import HOST_INTEGRATORS, make_integrator
 from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.simulation import Simulation
 from dynsim_ros.runtime.frame_guard import advance_guarded, outputs_guarded
@@ -48,9 +48,15 @@ def test_every_input_has_a_finite_default_range_set_by_its_max_parameter(
         cls(**{param: math.inf})
 
 
+#: The built-in plants (an ``fmu`` plant's inputs take the FMU's own min and max).
+BUILT_IN = ('tank', 'two_tank', 'table', 'aircraft_pitch', 'lti')
+
+
 def test_every_plant_input_is_covered():
-    """No input of a shipped plant is left unbounded."""
-    for cls in MODELS.values():
+    """No input of a built-in plant is left unbounded, and every one is in the table above."""
+    assert {p for p, *_ in DEFAULT_RANGES} | {'lti'} == set(BUILT_IN)
+    for name in BUILT_IN:
+        cls = MODELS[name]
         model = cls()
         for name in model.input_names:
             assert all(math.isfinite(v) for v in model.input_range(name)), (cls.name, name)
@@ -121,7 +127,7 @@ def test_frame_guard_outputs_refuse_the_overflowing_sample():
     assert y[0] == 2.0 and dx[0] == -2.0
 
 
-@pytest.mark.parametrize('method', sorted(INTEGRATORS))
+@pytest.mark.parametrize('method', sorted(HOST_INTEGRATORS))
 def test_snapshot_restore_gives_the_frame_as_if_never_tried(method):
     """A frame tried with one input, restored and run with another equals running it once."""
     model = LTI(a=[-1.0], b=[1.0], c=[1.0], initial_state=[1.0])

@@ -201,7 +201,9 @@ def test_divergence_faults_until_reset():
         published = len(harness.states)
         assert 50 < published < 300
         assert all(math.isfinite(p[0]) for p in harness.positions())
-        assert len(harness.values['y']) == published
+        # Each frame's output follows its state on another topic: wait for the last one.
+        harness.spin_until(lambda: len(harness.values['y']) == published,
+                           what='the output of every published frame')
         level, message, values = latest_diagnostics(harness)
         assert level == 2 and 'not finite' in message and values['mode'] == 'fault'
         harness.set_clock(T0 + 400 * 10_000_000)
