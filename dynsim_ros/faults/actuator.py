@@ -26,7 +26,7 @@ The node parameters of input ``<input>`` are :func:`actuator_parameters`:
 
 import math
 
-from dynsim_ros.settings.params import Param, ParameterError
+from dynsim_ros.settings.params import NO_LIMIT, Param, ParameterError
 import numpy as np
 
 #: The actuator fault kinds, ``none`` first.
@@ -40,9 +40,11 @@ def actuator_parameters(name, unit, low, high):
     """
     Return the fault parameters of input ``name`` (unit ``unit``, range ``[low, high]``).
 
-    ``fault_low`` and ``fault_high`` default to the input's range, so a
+    ``fault_low`` and ``fault_high`` default to the input's range (an
+    infinite end as +-``NO_LIMIT``: ROS doubles must be finite), so a
     saturation fault does nothing until they are set.
     """
+    low, high = max(float(low), -NO_LIMIT), min(float(high), NO_LIMIT)
     rate_unit = f'{unit}/s' if unit else '1/s'
     return (
         Param(f'{name}.fault', 'none', f'actuator fault of input {name}', kind='str',

@@ -68,11 +68,8 @@ from dynsim_ros.numerics.integrators import INTEGRATORS, make_integrator
 from dynsim_ros.numerics.integrators.stability import ray_limit
 from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.simulation import Simulation
-from dynsim_ros.settings.params import Param, ParameterError, validate_all
+from dynsim_ros.settings.params import NO_LIMIT, Param, ParameterError, validate_all
 import numpy as np
-
-#: "No limit" for ``min_value`` and ``max_value`` (ROS doubles must be finite).
-NO_LIMIT = 1.0e300
 
 #: Tolerance, in samples, for ``delay`` to count as a whole number of samples.
 DELAY_TOLERANCE = 1e-6

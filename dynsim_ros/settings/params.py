@@ -14,6 +14,9 @@ import numbers
 
 KINDS = ('float', 'int', 'bool', 'str', 'float_list', 'str_list')
 
+#: "No limit" for a bound that is a parameter (ROS doubles must be finite).
+NO_LIMIT = 1.0e300
+
 
 class ParameterError(ValueError):
     """A parameter value that is not allowed; the message says why."""
