@@ -90,9 +90,10 @@ class AircraftPitch(Model):
     def f(self, t, x, u):
         """Return the airframe derivatives and the actuator's ``delta'``."""
         x = np.asarray(x, dtype=float)
-        airframe = self._a @ x[:3] + self._b * x[3]
-        actuator = (self._command(u) - x[3]) / self.params['actuator_time_constant']
-        return np.append(airframe, actuator)
+        derivative = np.empty(4)
+        derivative[:3] = self._a @ x[:3] + self._b * x[3]
+        derivative[3] = (self._command(u) - x[3]) / self.params['actuator_time_constant']
+        return derivative
 
     def g(self, t, x, u):
         """Return pitch, pitch rate, elevator deflection and flight path angle."""

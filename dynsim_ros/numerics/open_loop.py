@@ -103,32 +103,38 @@ def input_function(model, inputs=None):
     if unknown:
         raise ValueError(f"unknown input '{unknown[0]}' for plant '{model.name}'; its inputs: "
                          + (', '.join(names) or 'none'))
-    functions = [inputs.get(name) for name in names]
-    ranges = [model.input_range(name) for name in names]
+    given = [(i, inputs[name], getattr(inputs[name], 'before', inputs[name]),
+              *model.input_range(name)) for i, name in enumerate(names) if name in inputs]
+    size = len(names)
 
-    def vector(t, left):
-        """Return the input vector at ``t`` (just before it when ``left``)."""
-        values = np.zeros(len(names))
-        for i, function in enumerate(functions):
-            if function is None:
-                continue
-            value = getattr(function, 'before', function)(t) if left else function(t)
-            low, high = ranges[i]
-            if (isinstance(value, bool) or not isinstance(value, (int, float, np.number))
-                    or not math.isfinite(value) or not low <= value <= high):
-                raise ValueError(
-                    f"input '{names[i]}' = {value!r} at t = {t:g} s is not allowed: "
-                    f'a finite number in [{low:g}, {high:g}]')
-            values[i] = value
-        return values
+    def refuse(i, value, t, low, high):
+        """Raise unless ``value`` is a finite number in ``[low, high]``."""
+        if (isinstance(value, bool) or not isinstance(value, (int, float, np.number))
+                or not math.isfinite(value) or not low <= value <= high):
+            raise ValueError(
+                f"input '{names[i]}' = {value!r} at t = {t:g} s is not allowed: "
+                f'a finite number in [{low:g}, {high:g}]')
 
     def u(t):
         """Return the input vector at time ``t`` [s]."""
-        return vector(t, False)
+        values = np.zeros(size)
+        for i, function, _, low, high in given:
+            value = function(t)
+            # Fast path: a float in range that is not infinite (inf - inf is nan).
+            if not (value.__class__ is float and low <= value <= high and value - value == 0.0):
+                refuse(i, value, t, low, high)
+            values[i] = value
+        return values
 
     def before(t):
         """Return the input vector just before ``t`` (each function's ``before``, if any)."""
-        return vector(t, True)
+        values = np.zeros(size)
+        for i, _, function, low, high in given:
+            value = function(t)
+            if not (value.__class__ is float and low <= value <= high and value - value == 0.0):
+                refuse(i, value, t, low, high)
+            values[i] = value
+        return values
 
     u.before = before
     return u

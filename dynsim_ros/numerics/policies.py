@@ -167,6 +167,7 @@ class Exact(InputPolicy):
 
     def __init__(self, function):
         self._function = function
+        self._before = getattr(function, 'before', function)
         super().__init__()
 
     def sample_times(self, integrator):
@@ -175,11 +176,8 @@ class Exact(InputPolicy):
 
     def input_at(self, c):
         """Return the input function at ``t_n + c h`` (just before it at the frame end)."""
-        t = self._t + c * self._h
-        before = getattr(self._function, 'before', None)
-        if c >= 1.0 and before is not None:
-            return np.asarray(before(t), dtype=float)
-        return np.asarray(self._function(t), dtype=float)
+        function = self._before if c >= 1.0 else self._function
+        return np.asarray(function(self._t + c * self._h), dtype=float)
 
 
 #: Policies a node can use (all but ``exact``), by name.

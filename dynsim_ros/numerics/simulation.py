@@ -100,11 +100,12 @@ class Simulation:
             raise ValueError(f'the model stops at its stop time, t = '
                              f'{self.model.stop_time:g} s; it does not advance beyond it')
         h = self.step_size
-        t = self.t
-        self.policy.begin_frame(t, h)
-        for c in self.sample_times():
-            self.policy.record(c, sample(c))
-        x = self.integrator.step(self.model, t, self.x, h, self.policy.input_at)
+        t = self.t0 + self.n * h
+        policy = self.policy
+        policy.begin_frame(t, h)
+        for c in policy.sample_times(self.integrator):
+            policy.record(c, sample(c))
+        x = self.integrator.step(self.model, t, self.x, h, policy.input_at)
         self.x = self.model.constrain(np.asarray(x, dtype=float))
         self.n += 1
 

@@ -5,10 +5,69 @@ The coefficients are data: ``A`` (strictly lower triangular), weights ``B``
 and nodes ``C``; one generic :class:`RungeKutta` step serves them all, and
 the stability function ``R(z) = 1 + z B^T (I - z A)^-1 1`` follows from the
 same tableau.
+
+On a linear model (``x' = A x + B u``) the stages are linear in ``x`` and in
+the stage inputs, so one step is ``x(n+1) = P x(n) + sum_i Q_i u_i``; the
+matrices follow from the tableau once per model and step size
+(:func:`affine_step`), and a frame is then one matrix product instead of
+``s`` derivative evaluations: the same formula, rounded differently (a few
+units in the last place).  Inputs that enter the model the same way (equal
+columns of ``B``, like the table's force and disturbance) are summed first,
+as the model's own ``f`` sums them, so two inputs that add up to a third give
+the same numbers as the third alone.
 """
 
 from dynsim_ros.numerics.integrators.base import Integrator
 import numpy as np
+
+
+def affine_step(a, b, tableau_a, tableau_b, tableau_c, h):
+    """
+    Return ``(P, Q)`` of one explicit Runge-Kutta step on ``x' = a x + b u``.
+
+    Stage ``i`` has the derivative ``k_i = M_i x + sum_r N_ir u_r``; the step
+    is ``x + h sum_i B_i k_i = P x + Q [u(c_1); u(c_2); ...]``, with one block
+    of ``Q`` per distinct stage time, in the order of first appearance in
+    ``tableau_c`` (stages at one time share one input).
+    """
+    n, m = b.shape
+    s = len(tableau_b)
+    ms, ns = [], []
+    for i in range(s):
+        xi = np.eye(n) + h * sum((tableau_a[i, j] * ms[j] for j in range(i)), np.zeros((n, n)))
+        ui = [h * sum((tableau_a[i, j] * ns[j][r] for j in range(i)), np.zeros((n, m)))
+              for r in range(s)]
+        ms.append(a @ xi)
+        ns.append([a @ ui[r] + (b if r == i else 0.0) for r in range(s)])
+    p = np.eye(n) + h * sum(tableau_b[i] * ms[i] for i in range(s))
+    times = list(dict.fromkeys(float(c) for c in tableau_c))
+    q = np.hstack([h * sum(tableau_b[i] * ns[i][r] for i in range(s) for r in range(s)
+                           if float(tableau_c[r]) == c) for c in times])
+    return p, q
+
+
+def input_sums(b):
+    """
+    Return the 0/1 matrix ``S`` that sums the inputs sharing a column of ``b``.
+
+    ``b[:, j]`` equal for several ``j`` means those inputs act only through
+    their sum: ``u @ S`` is that sum for each distinct column (in order of
+    first appearance), and ``b @ u == (b @ S') (u @ S)`` with ``S'`` picking
+    one column of each group.  Returns ``(S, first)``: ``first`` are the
+    indices of the columns kept.
+    """
+    first, groups = [], []
+    for j in range(b.shape[1]):
+        for g, i in enumerate(first):
+            if np.array_equal(b[:, i], b[:, j]):
+                groups.append(g)
+                break
+        else:
+            groups.append(len(first))
+            first.append(j)
+    sums = np.zeros((b.shape[1], len(first)))
+    sums[np.arange(b.shape[1]), groups] = 1.0
+    return sums, first
 
 
 class RungeKutta(Integrator):
@@ -18,23 +77,63 @@ class RungeKutta(Integrator):
     B = np.array([1.0])
     C = np.array([0.0])
 
+    def __init__(self):
+        self._stage_times = tuple(float(c) for c in self.C)
+        # Stage i: (its time, its row of A without the zeros above the diagonal).
+        self._stages = [(float(c), self.A[i, :i].copy()) for i, c in enumerate(self.C)]
+        self._distinct_times = tuple(dict.fromkeys(self._stage_times))
+        super().__init__()
+
     @property
     def stage_times(self):
         """Return the tableau's nodes: the stage times within the frame."""
-        return tuple(float(c) for c in self.C)
+        return self._stage_times
+
+    def reset(self):
+        """Drop the cached linear update."""
+        self._affine = None
 
     def step(self, model, t, x, h, u_at):
         """Advance one frame (see :meth:`Integrator.step`)."""
-        k = np.zeros((len(self.B), len(x)))
-        for i, c in enumerate(self.C):
-            xi = x + h * (self.A[i, :i] @ k[:i]) if i else x
-            k[i] = model.f(t + c * h, xi, u_at(c))
+        if model.linear:
+            cache = self._affine
+            if cache is None or cache[0] is not model or cache[1] != h:
+                cache = self._affine = (model, h) + self._affine_update(model, h)
+            stacked = np.concatenate([x] + [u_at(c) for c in self._distinct_times])
+            if cache[3] is not None:
+                stacked = np.dot(stacked, cache[3])
+            return np.dot(cache[2], stacked)
+        k = np.empty((len(self.B), len(x)))
+        for i, (c, row) in enumerate(self._stages):
+            k[i] = model.f(t + c * h, x + h * (row @ k[:i]) if i else x, u_at(c))
         return x + h * (self.B @ k)
 
     @property
     def evaluations(self):
         """Return the number of stages: one derivative evaluation each."""
         return len(self.B)
+
+    def _affine_update(self, model, h):
+        """
+        Return ``([P Q], S)``: ``x(n+1) = [P Q] ([x; u(c_1); ...] @ S)``.
+
+        ``S`` (None when no two inputs share a column of ``B``) keeps ``x``
+        and sums the inputs of each group at each stage time (:func:`input_sums`).
+        """
+        a, b = (np.asarray(m, dtype=float) for m in model.matrices()[:2])
+        sums, first = input_sums(b)
+        p, q = affine_step(a, b[:, first], self.A, self.B, self.C, h)
+        update = np.hstack([p, q])
+        if len(first) == b.shape[1]:
+            return update, None
+        n = len(p)
+        blocks = [np.eye(n)] + [sums] * len(self._distinct_times)
+        full = np.zeros((sum(m.shape[0] for m in blocks), sum(m.shape[1] for m in blocks)))
+        row = col = 0
+        for block in blocks:
+            full[row:row + block.shape[0], col:col + block.shape[1]] = block
+            row, col = row + block.shape[0], col + block.shape[1]
+        return update, full
 
     @classmethod
     def stability_coefficients(cls):
