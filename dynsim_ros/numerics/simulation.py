@@ -7,6 +7,14 @@ so both produce the same numbers frame for frame.  Simulated time is
 with a stop time (an FMU's ``DefaultExperiment stopTime``) ends at the last
 frame not after it (:attr:`Simulation.end_frame`); it does not advance
 beyond.
+
+Sub-stepping: with ``substeps = k`` each frame is integrated as ``k`` steps
+of ``h / k`` (the state constrained after each), so the physics can run
+finer than the frames are published.  Inputs still belong to the frame: the
+policy is opened once per frame and each inner stage at ``t_n + (j + c) h / k``
+asks it for the frame fraction ``(j + c) / k``.  With ``hold`` (or ``exact``)
+and inputs that change at frame boundaries, a frame of ``k`` sub-steps gives
+the numbers of ``k`` frames of step ``h / k``.
 """
 
 import numpy as np
@@ -28,16 +36,21 @@ class Simulation:
         Frame length ``h`` [s].
     t0 : float
         Simulated time of frame 0 [s].
+    substeps : int
+        Integration steps per frame, each of ``step_size / substeps``.
 
     """
 
-    def __init__(self, model, integrator, policy, step_size, t0=0.0):
+    def __init__(self, model, integrator, policy, step_size, t0=0.0, substeps=1):
         integrator.check(model)
         policy.check(integrator)
+        if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
+            raise ValueError(f'substeps = {substeps!r} is not allowed: a whole number >= 1')
         self.model = model
         self.integrator = integrator
         self.policy = policy
         self.step_size = float(step_size)
+        self.substeps = int(substeps)
         self.t0 = float(t0)
         self.reset()
 
@@ -62,6 +75,11 @@ class Simulation:
         return end is not None and self.n >= end
 
     @property
+    def inner_step(self):
+        """Return the integration step ``step_size / substeps`` [s]."""
+        return self.step_size / self.substeps
+
+    @property
     def t(self):
         """Return the simulated time of the current frame [s]."""
         return self.t0 + self.n * self.step_size
@@ -77,7 +95,9 @@ class Simulation:
 
     def sample_times(self):
         """Return the fractions of the next frame at which inputs are sampled."""
-        return self.policy.sample_times(self.integrator)
+        if self.substeps == 1:
+            return self.policy.sample_times(self.integrator)
+        return self.policy.sample_times(_InnerStages(self.integrator, self.substeps))
 
     def advance(self, sample):
         """
@@ -103,10 +123,23 @@ class Simulation:
         t = self.t0 + self.n * h
         policy = self.policy
         policy.begin_frame(t, h)
-        for c in policy.sample_times(self.integrator):
+        k = self.substeps
+        if k == 1:
+            for c in policy.sample_times(self.integrator):
+                policy.record(c, sample(c))
+            x = self.integrator.step(self.model, t, self.x, h, policy.input_at)
+            self.x = self.model.constrain(np.asarray(x, dtype=float))
+            self.n += 1
+            return
+        for c in self.sample_times():
             policy.record(c, sample(c))
-        x = self.integrator.step(self.model, t, self.x, h, policy.input_at)
-        self.x = self.model.constrain(np.asarray(x, dtype=float))
+        inner = h / k
+        x = self.x
+        for j in range(k):
+            x = self.integrator.step(self.model, t + j * inner, x, inner,
+                                     lambda c, j=j: policy.input_at((j + c) / k))
+            x = self.model.constrain(np.asarray(x, dtype=float))
+        self.x = x
         self.n += 1
 
     def snapshot(self):
@@ -174,3 +207,21 @@ def _attributes(obj):
 def _copied(state):
     """Return ``state`` with its lists and dicts copied one level."""
     return {k: v.copy() if isinstance(v, (list, dict)) else v for k, v in state.items()}
+
+
+class _InnerStages:
+    """
+    The stage times of a frame of ``k`` sub-steps, as fractions of the frame.
+
+    Stands for the integrator when a policy asks which samples a frame needs
+    (``subframe`` samples at every stage time): ``(j + c) / k`` for each
+    sub-step ``j`` and each of the integrator's stage times ``c`` and 0 (a
+    multistep method that is starting reports its starter's times, which
+    include its steady ones).
+    """
+
+    def __init__(self, integrator, k):
+        self.name = integrator.name
+        self.realtime_compatible = integrator.realtime_compatible
+        times = set(integrator.stage_times) | {0.0}
+        self.stage_times = tuple(sorted({(j + c) / k for j in range(k) for c in times}))

@@ -1,0 +1,88 @@
+"""Sub-stepping: a frame of k sub-steps against k frames of step h / k."""
+
+from dynsim_ros.models import make_model
+from dynsim_ros.numerics.integrators import INTEGRATORS, make_integrator
+from dynsim_ros.numerics.policies import make_policy
+from dynsim_ros.numerics.signals import Signal
+from dynsim_ros.numerics.simulation import Simulation
+import numpy as np
+import pytest
+
+H, K, FRAMES = 0.02, 5, 40
+
+
+LEVELS = {'table': (5.0, 20.0), 'tank': (5e-5, 2e-4)}
+
+
+def _held(plant, n):
+    """Return the first input of frame ``n``: constant over the frame, stepping at frame 7."""
+    return LEVELS[plant][1] if n >= 7 else LEVELS[plant][0]
+
+
+def _run(model, name, policy, h, frames, sample, substeps=1):
+    """Return the states of ``frames`` frames (and the start)."""
+    sim = Simulation(model, make_integrator(name), policy, h, substeps=substeps)
+    states = [sim.x.copy()]
+    for n in range(frames):
+        sim.advance(lambda c, n=n: sample(n, c))
+        states.append(sim.x.copy())
+    return np.array(states)
+
+
+#: Every integrator on the linear table, and on the nonlinear tank all but zoh.
+CASES = [(n, p) for n in INTEGRATORS for p in LEVELS if (n, p) != ('zoh', 'tank')]
+
+
+@pytest.mark.parametrize('name, plant', CASES)
+def test_hold_substeps_equal_the_finer_step_at_frame_times(name, plant):
+    """Hold, input changing at frame boundaries: k sub-steps == k frames of h / k."""
+    model = make_model(plant)
+    m = len(model.input_names)
+
+    def coarse(n, c):
+        return np.resize(_held(plant, n), m)
+
+    def fine(n, c):
+        return np.resize(_held(plant, n // K), m)
+    got = _run(model, name, make_policy('hold'), H, FRAMES, coarse, K)
+    want = _run(make_model(plant), name, make_policy('hold'), H / K, FRAMES * K, fine)[::K]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * max(1.0, np.abs(want).max()))
+    if plant == 'table' and name != 'zoh':  # zoh: exact at any step, nothing to see
+        plain = _run(make_model(plant), name, make_policy('hold'), H, FRAMES, coarse)
+        assert np.abs(plain - want).max() > 1e-12
+
+
+@pytest.mark.parametrize('name', ['rk4', 'rk2_heun', 'ab3', 'rtam2'])
+def test_exact_substeps_equal_the_finer_step(name):
+    """Exact policy, a sine input: the stage times are those of the finer step."""
+    signal = Signal('sine:0,1,3')
+    u = lambda t: np.array([signal(t), 0.0])  # noqa: E731
+    got = _run(make_model('table'), name, make_policy('exact', u), H, FRAMES, None, K)
+    want = _run(make_model('table'), name, make_policy('exact', u), H / K, FRAMES * K,
+                None)[::K]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize('name', ['rk3_rt', 'ab2', 'rtam2', 'rk2_midpoint'])
+def test_subframe_samples_at_every_inner_stage(name):
+    """Subframe records the inner stage times; the stages get the samples taken there."""
+    taken = []
+
+    def sample(n, c):
+        taken.append(c)
+        return np.array([np.sin(3.0 * (n + c) * H), 0.0])
+    sim = Simulation(make_model('table'), make_integrator(name), make_policy('subframe'), H,
+                     substeps=K)
+    stage_times = make_integrator(name).stage_times
+    sim.advance(lambda c: sample(0, c))
+    for j in range(K):
+        for c in stage_times:
+            assert (j + c) / K in taken
+
+
+def test_substeps_must_be_a_whole_number():
+    """0, 1.5 and True are refused with the value in the message."""
+    for bad in (0, 1.5, True, -2):
+        with pytest.raises(ValueError, match='substeps'):
+            Simulation(make_model('tank'), make_integrator('rk4'), make_policy('hold'), H,
+                       substeps=bad)
