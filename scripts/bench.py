@@ -226,7 +226,7 @@ def bench_loop_offline(quick):
     for name in SCENARIOS[1:2] if quick else SCENARIOS:
         scenario = load_scenario(name)
         cpu, trace = _best(lambda: offline.run(scenario), 3)
-        sim = offline.build_plant(scenario)
+        sim = offline.plant_setup(scenario).simulation
         model = sim.model
         period = scenario.sample_time('controller')
         span = scenario.duration + scenario.step.time

@@ -86,3 +86,22 @@ def test_substeps_must_be_a_whole_number():
         with pytest.raises(ValueError, match='substeps'):
             Simulation(make_model('tank'), make_integrator('rk4'), make_policy('hold'), H,
                        substeps=bad)
+
+
+def test_loop_offline_takes_substeps_from_the_plant_block(tmp_path):
+    """The offline loop: the plant block's substeps reach the simulation and the output."""
+    from dynsim_ros.loop import offline
+    from dynsim_ros.loop.scenario import load_scenario
+    extra = tmp_path / 'substeps.yaml'
+    extra.write_text('/table/table:\n  ros__parameters:\n    integrator: euler\n'
+                     '    substeps: 8\n')
+    euler = tmp_path / 'euler.yaml'
+    euler.write_text('/table/table:\n  ros__parameters:\n    integrator: euler\n')
+    plain = load_scenario('table', params_files=[str(euler)], duration=1.0)
+    fine = load_scenario('table', params_files=[str(extra)], duration=1.0)
+    assert offline.plant_setup(fine).simulation.substeps == 8
+    assert offline.plant_setup(plain).simulation.substeps == 1
+    a, b = offline.run(plain).output, offline.run(fine).output
+    np.testing.assert_array_equal(a.t, b.t)
+    # Euler at 0.01 s against eight sub-steps of 1.25 ms: visibly different, same response.
+    assert 1e-6 < np.abs(a.v - b.v).max() < 0.1 * np.abs(b.v).max()

@@ -2,15 +2,18 @@
 ``simulate``: run a plant offline, as fast as possible, and write CSV.
 
     simulate PLANT [--params-file FILE] [--set NAME=VALUE]... [--integrator NAME]
-             [--step-size SECONDS] [--duration SECONDS] [--input NAME=SPEC]...
-             [--input-policy POLICY] [--allow-unstable] [--csv FILE] [--plot FILE]
+             [--step-size SECONDS] [--substeps K] [--duration SECONDS]
+             [--input NAME=SPEC]... [--input-policy POLICY] [--allow-unstable]
+             [--csv FILE] [--plot FILE]
 
 The numbers are those of the plant node (same model, integrator, policy and
 stepping code), without ROS.  The CSV has a header ``t``, the state names,
 then the output names not already among the states, and one row per frame
 from ``t = 0`` to the duration, at full float precision.  A duration that is
 not a whole number of steps ends at the last step before it, with a warning
-on stderr; one shorter than a step is an error.
+on stderr; one shorter than a step is an error.  ``--substeps K`` integrates
+each frame in ``K`` steps of ``step-size / K`` (the plant node's ``substeps``;
+the stability check uses that inner step) and still writes one row per frame.
 
 Parameter precedence, lowest first: built-in defaults, the params file (the
 block whose node name is the plant's, ``PLANT_plant`` or ``PLANT``, merged
@@ -42,7 +45,7 @@ DURATION = Param('duration', 10.0, 'simulated time', unit='s', minimum=0.0,
 
 #: The plant node settings that ``simulate`` runs with (from a params file,
 #: ``--set`` or their flags).
-RUN_SETTINGS = ('integrator', 'step_size', 'input_policy', 'allow_unstable')
+RUN_SETTINGS = ('integrator', 'step_size', 'substeps', 'input_policy', 'allow_unstable')
 
 #: Defaults of the run settings: the plant node's, except the input policy.
 DEFAULTS = {**{name: plant_settings.DEFAULTS[name] for name in RUN_SETTINGS},
@@ -83,6 +86,9 @@ def build_parser():
                         help=f"integration method (default {DEFAULTS['integrator']})")
     parser.add_argument('--step-size', metavar='SECONDS', type=float,
                         help=f"frame length [s] (default {DEFAULTS['step_size']:g})")
+    parser.add_argument('--substeps', metavar='K', type=int,
+                        help='integration steps per frame, each of step_size / K; the CSV '
+                             f"keeps one row per frame (default {DEFAULTS['substeps']})")
     parser.add_argument('--duration', metavar='SECONDS', type=float,
                         help=f"simulated time [s] (default {DEFAULTS['duration']:g})")
     parser.add_argument('--input', metavar='NAME=SPEC', action='append', default=[],
@@ -156,6 +162,7 @@ def resolve(args):
 
     """
     flags = {'integrator': args.integrator, 'step_size': args.step_size,
+             'substeps': args.substeps,
              'input_policy': args.input_policy, 'allow_unstable': args.allow_unstable}
     values, settings = resolve_values(args.plant, args.params_file, args.set,
                                       lambda given: _settings(args.plant, given), flags)
@@ -202,7 +209,8 @@ def prepare(args):
     -------
     dict
         ``model``, ``integrator``, ``policy`` (name), ``step_size``,
-        ``duration``, ``inputs`` (name -> Signal) and ``warnings`` (texts).
+        ``substeps``, ``duration``, ``inputs`` (name -> Signal) and
+        ``warnings`` (texts).
 
     Raises
     ------
@@ -237,7 +245,7 @@ def prepare(args):
                         f'duration {duration:g} s')
     return {'model': setup.model, 'integrator': setup.integrator,
             'policy': settings['input_policy'], 'step_size': step, 'duration': duration,
-            'inputs': signals, 'warnings': warnings}
+            'inputs': signals, 'warnings': warnings, 'substeps': setup.substeps}
 
 
 def csv_lines(model, times, states, outputs):
@@ -279,7 +287,8 @@ def main(argv=None):
         for warning in job['warnings']:
             print(f'{PROG}: warning: {one_line(warning)}', file=sys.stderr)
         times, states, outputs = run(job['model'], job['integrator'], job['policy'],
-                                     job['step_size'], job['duration'], job['inputs'])
+                                     job['step_size'], job['duration'], job['inputs'],
+                                     substeps=job['substeps'])
         stop = _first_nonfinite(times, states)
         if stop is not None:
             print(f'{PROG}: warning: the state is not finite from t = {stop:g} s on '

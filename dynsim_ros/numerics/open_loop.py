@@ -140,7 +140,7 @@ def input_function(model, inputs=None):
     return u
 
 
-def run(model, integrator, policy_name, step_size, duration, inputs=None):
+def run(model, integrator, policy_name, step_size, duration, inputs=None, substeps=1):
     """
     Simulate ``model`` from ``t = 0`` to ``duration``; return every frame.
 
@@ -161,6 +161,9 @@ def run(model, integrator, policy_name, step_size, duration, inputs=None):
         earlier at the model's stop time (``model.stop_time``).
     inputs : dict, optional
         Input name -> callable of time [s]; inputs not given are 0.
+    substeps : int
+        Integration steps per frame, each of ``step_size / substeps``; the
+        result still has one row per frame.
 
     Returns
     -------
@@ -188,7 +191,7 @@ def run(model, integrator, policy_name, step_size, duration, inputs=None):
         from dynsim_ros.numerics.integrators import make_integrator
         integrator = make_integrator(integrator)
     policy = make_policy(policy_name, u if policy_name == 'exact' else None)
-    sim = Simulation(model, integrator, policy, h)
+    sim = Simulation(model, integrator, policy, h, substeps=substeps)
     if sim.end_frame is not None:
         frames = min(frames, sim.end_frame)
     times = np.empty(frames + 1)

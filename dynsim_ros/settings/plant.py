@@ -20,6 +20,9 @@ NODE_PARAMETERS = (
           choices=tuple(INTEGRATORS)),
     Param('step_size', 0.01, 'frame period: the simulated step and the timer period',
           unit='s', minimum=1e-4, maximum=3600.0, read_only=True),
+    Param('substeps', 1, 'integration steps per frame, each of step_size / substeps '
+          '(the stability check uses that inner step)', kind='int', minimum=1,
+          maximum=10_000, read_only=True),
     Param('input_policy', 'hold', 'how the integrator stages get their inputs from the '
           'samples', kind='str', choices=tuple(STREAM_POLICIES)),
     Param('publish_every', 1, 'publish every k-th frame', kind='int', minimum=1,

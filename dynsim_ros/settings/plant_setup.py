@@ -9,7 +9,8 @@ the reserved topic names, the failsafe inputs (one per input, each within
 its input's range), the integrator against the model and the policy
 against the integrator (as the :class:`~dynsim_ros.numerics.simulation.Simulation`
 it builds does, the one place of those two checks), then the step size's
-stability; it also gives the characteristic-root error at the step.
+stability, for the inner step ``step_size / substeps`` that the integrator
+takes; it also gives the characteristic-root error at that step.
 
 Operating point of the stability check: a nonlinear plant is linearised
 about its initial state and the inputs in force at ``t = 0``.  For an
@@ -23,7 +24,7 @@ from dataclasses import dataclass
 from dynsim_ros.models import make_model
 from dynsim_ros.numerics.integrators import make_integrator
 from dynsim_ros.numerics.integrators.root_error import plant_root_error
-from dynsim_ros.numerics.integrators.stability import check_step
+from dynsim_ros.numerics.integrators.stability import check_step, StabilityError
 from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.simulation import Simulation
 from dynsim_ros.settings.params import ParameterError
@@ -51,9 +52,10 @@ class PlantSetup:
     step_size : float
         Frame length [s].
     report : dynsim_ros.numerics.integrators.stability.StabilityReport
-        The stability verdict about the operating point.
+        The stability verdict about the operating point, for the inner step
+        ``step_size / substeps``.
     accuracy : dynsim_ros.numerics.integrators.root_error.RootErrorReport
-        The characteristic-root error at the step about the same point.
+        The characteristic-root error at the inner step about the same point.
     failsafe : numpy.ndarray
         The input vector before any sample (``failsafe_inputs`` or zeros).
     operating_input : numpy.ndarray
@@ -74,6 +76,7 @@ class PlantSetup:
     failsafe: np.ndarray
     operating_input: np.ndarray
     inputs: object = None
+    substeps: int = 1
 
     @property
     def root_error(self):
@@ -83,7 +86,28 @@ class PlantSetup:
     @property
     def warning(self):
         """Return the warning for an allowed unstable step, or ``''`` when stable."""
-        return '' if self.report.stable else self.report.message + UNSTABLE_NOTE
+        if self.report.stable:
+            return ''
+        return inner_step_message(self.report.message, self.step_size,
+                                  self.substeps) + UNSTABLE_NOTE
+
+
+def inner_step_message(message, step_size, substeps):
+    """
+    Return a stability message about the inner step of ``substeps`` sub-steps.
+
+    :func:`~dynsim_ros.numerics.integrators.stability.check_step` speaks of
+    the step it checked; with sub-steps that is ``step_size / substeps``,
+    and more sub-steps are one more way out.
+    """
+    if substeps == 1:
+        return message
+    prefix = 'step_size '
+    if message.startswith(prefix):
+        message = (f'the inner step step_size / substeps = {step_size:g} s / {substeps} = '
+                   + message[len(prefix):])
+    return message.replace('choose a smaller step_size,',
+                           'choose more substeps, a smaller step_size,')
 
 
 def failsafe_vector(model, failsafe):
@@ -133,8 +157,8 @@ def setup_plant(plant, values, inputs=None):
         Validated values (:func:`dynsim_ros.settings.plant.validate`): the
         model's parameters (any other name is refused by the model) and the
         node settings ``integrator``,
-        ``step_size``, ``input_policy``, ``allow_unstable`` and
-        ``failsafe_inputs``; a node setting not given takes its default.
+        ``step_size``, ``substeps``, ``input_policy``, ``allow_unstable``
+        and ``failsafe_inputs``; a node setting not given takes its default.
     inputs : callable, optional
         ``inputs(model)`` returns ``u(t)``, the known input of an open-loop
         run (called once the model is built; it makes the ``exact`` policy
@@ -162,11 +186,15 @@ def setup_plant(plant, values, inputs=None):
     integrator = make_integrator(settings['integrator'])
     policy = make_policy(settings['input_policy'], u)
     step_size = float(settings['step_size'])
-    simulation = Simulation(model, integrator, policy, step_size)
+    substeps = int(settings['substeps'])
+    simulation = Simulation(model, integrator, policy, step_size, substeps=substeps)
     u0 = failsafe if u is None else np.asarray(u(0.0), dtype=float)
-    with np.errstate(all='ignore'):
-        report = check_step(model, integrator, step_size,
-                            allow_unstable=settings['allow_unstable'], u=u0)
-        accuracy = plant_root_error(model, integrator, step_size, u=u0)
+    try:
+        with np.errstate(all='ignore'):
+            report = check_step(model, integrator, simulation.inner_step,
+                                allow_unstable=settings['allow_unstable'], u=u0)
+            accuracy = plant_root_error(model, integrator, simulation.inner_step, u=u0)
+    except StabilityError as err:
+        raise StabilityError(inner_step_message(str(err), step_size, substeps)) from None
     return PlantSetup(plant, model, integrator, policy, simulation, step_size, report,
-                      accuracy, failsafe, u0, u)
+                      accuracy, failsafe, u0, u, substeps)
