@@ -23,6 +23,7 @@ console_scripts = [
     'report = dynsim_ros.cli.report:main',
     'signal = dynsim_ros.nodes.signal_node:main',
     'advise = dynsim_ros.cli.advise:main',
+    'plant_host = dynsim_ros.nodes.plant_host:main',
 ] + [
     f'{executable(plant)} = dynsim_ros.nodes.plant_node:main_{plant}' for plant in MODELS
 ]

@@ -472,7 +472,7 @@ def bench_plants(quick, diag):
             note='no plant_host executable yet')
         return
     best = None
-    for n in ((10, 25) if quick else (25, 50, 75, 100)):
+    for n in ((25, 50) if quick else (25, 50, 75, 100)):
         argv = [str(host)] + [f'table:/host{i}' for i in range(n)] + [
             '--ros-args', '-p', 'diagnostics_period:=0.5']
         cpu, slips, heard, ok = _measure([argv], seconds, diag, warmup=3.0 + 0.1 * n)

@@ -261,6 +261,32 @@ def run_node(factory, args=None):
         0 after a clean stop, 2 when the configuration was refused.
 
     """
+    return run_nodes(lambda made: made.append(factory()), args)
+
+
+def run_nodes(factory, args=None, executor_class=None):
+    """
+    Run several nodes on one executor until Ctrl-C, SIGTERM or shutdown.
+
+    Parameters
+    ----------
+    factory : callable
+        ``factory(made)`` builds the nodes (after ``rclpy.init``) and appends
+        each to the list ``made`` as soon as it exists, so that the ones built
+        before a refused configuration are destroyed too; it raises as
+        :func:`run_node`'s factory does.
+    args : list of str, optional
+        Command-line arguments (default ``sys.argv``).
+    executor_class : callable
+        ``executor_class(nodes)`` returns the executor that spins them all
+        (default: a SingleThreadedExecutor).
+
+    Returns
+    -------
+    int
+        0 after a clean stop, 2 when the configuration was refused.
+
+    """
     prog = os.path.basename(sys.argv[0]) or 'dynsim_ros'
     argv = list(sys.argv if args is None else args)
     problem = _unreadable_params_file(argv)
@@ -273,20 +299,27 @@ def run_node(factory, args=None):
         # rcl refused an argument (a params file it cannot parse, a bad rule).
         print(f'{prog}: error: {_init_failure(err, argv)}', file=sys.stderr)
         return 2
-    node = None
+    nodes = []
     status = 0
+    started = False
     try:
-        node = factory()
+        factory(nodes)
+        started = True
     except (StartupError, ValueError) as err:
         print(f'{prog}: error: {err}', file=sys.stderr)
         status = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     try:
-        if node is not None:
-            executor = SingleThreadedExecutor()
-            executor.add_node(node)
-            executor.spin()
+        if started and nodes:
+            executor = (SingleThreadedExecutor() if executor_class is None
+                        else executor_class(nodes))
+            for node in nodes:
+                executor.add_node(node)
+            # spin_once in a loop: the events executor's spin() does not
+            # return when SIGINT shuts the context down.
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
@@ -295,7 +328,7 @@ def run_node(factory, args=None):
         if rclpy.ok():
             raise
     finally:
-        if node is not None:
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
     return status

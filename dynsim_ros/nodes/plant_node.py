@@ -138,13 +138,22 @@ class PlantNode(Node):
             clock=Clock(clock_type=ClockType.STEADY_TIME))
         # A simulated clock wakes the node on every /clock message: a guard
         # condition triggered by the clock's jump callback runs the frames
-        # in the executor, so each clock step runs exactly its frames.
-        self._wake = self.create_guard_condition(self._tick)
-        self._jump_handle = self.get_clock().create_jump_callback(
-            JumpThreshold(min_forward=Duration(nanoseconds=1),
-                          min_backward=Duration(nanoseconds=-1), on_clock_change=True),
-            post_callback=lambda jump: self._wake.trigger())
+        # in the executor, so each clock step runs exactly its frames.  In
+        # real time the clock never jumps: no guard condition, so the node
+        # also runs on executors without them (plant_host's events executor).
+        self._wake = self._jump_handle = None
+        if self.get_parameter('use_sim_time').value:
+            self._wake = self.create_guard_condition(self._tick)
+            self._jump_handle = self.get_clock().create_jump_callback(
+                JumpThreshold(min_forward=Duration(nanoseconds=1),
+                              min_backward=Duration(nanoseconds=-1), on_clock_change=True),
+                post_callback=lambda jump: self._wake.trigger())
         self._log_start()
+
+    @property
+    def wakes_on_clock(self):
+        """Whether a guard condition wakes the node on each /clock message (use_sim_time)."""
+        return self._wake is not None
 
     def destroy_node(self):
         """Stop listening to clock jumps, then destroy the node."""
