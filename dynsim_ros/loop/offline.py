@@ -27,6 +27,15 @@ Transport between the nodes (``transport``):
   the controller uses that measurement at once and the plant uses that
   command in frame ``n`` (the online loop's best case).
 
+Triggers (the sensor's and the controller's ``trigger``): with ``event`` the
+sensor measures each published plant frame as it arrives and the
+controller computes on each measurement as it arrives, so those hops have
+no sample of delay under either transport; the command still reaches the
+plant frame after the one it was computed from (the plant computes each
+frame ahead, from the samples in force at its start), under ``sample``.
+Before the first measurement an event-triggered controller commands its
+failsafe value at its ticks, as its node's timer does.
+
 The online loop lies between the two, plus message latencies (well under a
 millisecond on one host) and jitter.  Everything starts together at
 ``t = 0`` (online the nodes start one after another, but the loop is at
@@ -55,6 +64,7 @@ from dynsim_ros.sensors.sensor_model import SensorModel
 from dynsim_ros.settings import plant as plant_settings
 from dynsim_ros.settings.params import validate_all
 from dynsim_ros.settings.plant_setup import setup_plant
+from dynsim_ros.settings.trigger import TRIGGERS
 import numpy as np
 
 #: Transport models of the offline loop.
@@ -217,6 +227,8 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
     failsafe_command = float(scenario.params['controller'].get('failsafe_command', 0.0))
     value = _value_of(sim, scenario.controlled_output)
     publish_every = int(scenario.plant_setting('publish_every'))
+    sensor_event = scenario.params['sensor'].get('trigger', TRIGGERS[0]) == 'event'
+    control_event = scenario.params['controller'].get('trigger', TRIGGERS[0]) == 'event'
 
     actuators, fault_values = build_actuators(scenario, sim.model)
     events = _events(scenario, t_step, h)
@@ -252,15 +264,20 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
                 dist_rec.append((t, d))
                 accept(i_dist, d)
             fresh = None
-            if n % k_sensor == 0:
+            if sensor_event:
+                if n % publish_every == 0:
+                    fresh = sensor.sample(latest_published)
+            elif n % k_sensor == 0:
                 fresh = sensor.sample(previous if delayed and previous is not None
                                       else latest_published)
-                if fresh is not None:
-                    meas_rec.append((t, fresh))
-            if n % k_control == 0:
+            if fresh is not None:
+                meas_rec.append((t, fresh))
+            if (fresh is not None or (measurement is None and n % k_control == 0)
+                    if control_event else n % k_control == 0):
                 r = float(setpoint(t))
                 sp_rec.append((t, r))
-                used = measurement if delayed or fresh is None else fresh
+                used = fresh if control_event else (
+                    measurement if delayed or fresh is None else fresh)
                 if controller_on:
                     command = failsafe_command if used is None else \
                         controller.update(r, used)
@@ -273,7 +290,10 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
     note = (f"offline, transport '{transport}': " + (
         'one sample of delay on each hop (plant->sensor, sensor->controller, '
         'controller->plant), the online worst case' if delayed else
-        'no delay between the nodes, the online best case'))
+        'no delay between the nodes, the online best case')) + ''.join(
+        f'; {role} triggered by each {what} (no sample of delay before it)'
+        for role, what, on in (('sensor', 'plant frame', sensor_event),
+                               ('controller', 'measurement', control_event)) if on)
     return Trace(mode='offline', output=Series.of(out), setpoint=Series.of(sp_rec),
                  measurement=Series.of(meas_rec), command=Series.of(cmd_rec),
                  disturbance=Series.of(dist_rec) if signal is not None else None,

@@ -63,7 +63,9 @@ class ControllerNode(Node):
 
         self._start = self.get_clock().now()
         self._diag_last = (self._start, 0)
-        self.create_timer(self.controller.sample_time, self._tick)
+        self._event = values['trigger'] == 'event'
+        self.create_timer(self.controller.sample_time,
+                          self._watch if self._event else self._tick)
         self.create_timer(STATUS_PERIOD, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
@@ -123,6 +125,8 @@ class ControllerNode(Node):
         if self._accept('measurement', msg.data):
             self._measurement = msg.data
             self._measurement_time = self.get_clock().now()
+            if self._event:
+                self._tick()
 
     def _on_setpoint(self, msg):
         """Keep the latest finite setpoint (ignored while a profile is in use)."""
@@ -137,6 +141,13 @@ class ControllerNode(Node):
             return None
         now = self.get_clock().now() if now is None else now
         return (now - self._measurement_time).nanoseconds * 1e-9
+
+    def _watch(self):
+        """Event trigger's timer: a sample only while no fresh measurement comes."""
+        age = self.measurement_age()
+        timeout = self._binding['measurement_timeout']
+        if age is None or (timeout > 0.0 and age > timeout):
+            self._tick()
 
     def _tick(self):
         """One sample: choose the setpoint, run or pause the controller, publish."""

@@ -63,7 +63,9 @@ class SensorNode(Node):
         self._publisher = self.create_publisher(Float64, 'measurement', 10)
         self._status_pub = StatusPublisher(self, SENSOR, hardware_id='dynsim_ros sensor')
         self.create_subscription(Float64, 'input', self._on_input, 10)
-        self.create_timer(self._binding['sample_time'], self._on_sample)
+        self._event = self._binding['trigger'] == 'event'
+        if not self._event:
+            self.create_timer(self._binding['sample_time'], self._on_sample)
         self.create_timer(STATUS_PERIOD, self._on_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -111,6 +113,8 @@ class SensorNode(Node):
         self._latest = float(msg.data)
         self._last_input = self.get_clock().now()
         self.received += 1
+        if self._event:
+            self._on_sample()
 
     def _on_sample(self):
         """Take one sample of the latest input and publish the measurement, if any."""

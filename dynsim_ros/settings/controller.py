@@ -3,6 +3,7 @@
 from dynsim_ros.control import controller_class, CONTROLLER_TYPES
 from dynsim_ros.numerics.signals import FORMS, Signal
 from dynsim_ros.settings.params import Param, ParameterError
+from dynsim_ros.settings.trigger import trigger_parameter
 
 #: The controller type, read first (it decides the other parameters).
 TYPE_PARAMETER = Param('type', 'pid', 'Controller type', kind='str',
@@ -21,6 +22,9 @@ NODE_PARAMETERS = (
           'last command (hold) or failsafe_command', kind='str', choices=('hold', 'failsafe')),
     Param('failsafe_command', 0.0, 'Command before the first measurement and, with '
           'stale_action failsafe, while the measurement is stale'),
+    trigger_parameter('a computation', 'each new measurement; while none comes or it is '
+                      'stale, the sample_time timer still publishes the failsafe or held '
+                      'command'),
 )
 
 

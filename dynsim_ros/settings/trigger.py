@@ -1,0 +1,23 @@
+"""What starts a sample of the sensor node or a computation of the controller node."""
+
+from dynsim_ros.settings.params import Param
+
+#: ``timer``: every ``sample_time`` on the node clock; ``event``: each new input sample.
+TRIGGERS = ('timer', 'event')
+
+
+def trigger_parameter(action, event):
+    """
+    Return the spec of a node's read-only ``trigger`` parameter.
+
+    Parameters
+    ----------
+    action : str
+        What the trigger starts, e.g. ``'a sample'``.
+    event : str
+        What ``event`` reacts to, e.g. ``'each input sample'``.
+
+    """
+    return Param('trigger', TRIGGERS[0], f"what starts {action}: 'timer' (every sample_time "
+                 f"on the node clock) or 'event' ({event}; sample_time should then be that "
+                 'period)', kind='str', choices=TRIGGERS, read_only=True)
