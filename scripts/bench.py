@@ -23,9 +23,10 @@ Sections (``--only`` takes their names):
     at 100 Hz and 1 kHz.
 ``rate``
     Highest frame rate of ``table_plant`` with 0 slips over the run, with
-    ``publish_every`` 1 and 10.
+    ``publish_every`` 1 and 10; and 1 kHz frames with ``substeps`` 10.
 ``latency``
-    Loop latency per hop of each scenario (``loop`` online) against a raw
+    Loop latency per hop of each scenario (``loop`` online), with the
+    sensor and controller on ``trigger`` timer and event, against a raw
     rclpy ping-pong between two processes (one-way = round trip / 2).
 ``plants``
     Plants at 100 Hz with 0 slips, one per process (and, when ``plant_host``
@@ -346,13 +347,19 @@ def _plant_argv(step, publish_every=1, namespace=None, extra=()):
     return argv + list(extra)
 
 
-def _measure(argvs, seconds, diag, warmup=3.0):
+#: Start-up time excluded from every measurement [s] (shorter with --quick).
+WARMUP = {'quick': 2.0, 'full': 3.0}
+MODE = ['full']
+
+
+def _measure(argvs, seconds, diag, warmup=None):
     """
     Run the processes; return ``(CPU s per process per s, slips, nodes heard, ok)``.
 
     CPU is measured over ``seconds`` after ``warmup`` (start-up excluded);
     slips are the nodes' own counts from their last diagnostics.
     """
+    warmup = WARMUP[MODE[0]] if warmup is None else warmup
     with tempfile.TemporaryDirectory() as tmp:
         logs = [open(pathlib.Path(tmp) / f'{i}.log', 'w') for i in range(len(argvs))]
         procs = [_start(a, log) for a, log in zip(argvs, logs)]
@@ -360,13 +367,14 @@ def _measure(argvs, seconds, diag, warmup=3.0):
             time.sleep(warmup)
             diag.reset()
             before = [_cpu_seconds(p.pid) for p in procs]
-            start_slips = None
-            time.sleep(1.0)
+            # The slip count at the start: the diagnostics after the warm-up.
+            settle = 0.6
+            time.sleep(settle)
             start_slips = diag.total('slips')[0]
             t0 = time.monotonic()
             time.sleep(seconds)
             used = [_cpu_seconds(p.pid) - b for p, b in zip(procs, before)]
-            wall = time.monotonic() - t0 + 1.0
+            wall = time.monotonic() - t0 + settle
             time.sleep(0.6)
             slips, heard = diag.total('slips')
         finally:
@@ -379,7 +387,7 @@ def _measure(argvs, seconds, diag, warmup=3.0):
 
 def bench_cpu(quick, diag):
     """Plant node CPU per frame against a bare rclpy timer, 100 Hz and 1 kHz."""
-    seconds = 4.0 if quick else 15.0
+    seconds = 3.0 if quick else 15.0
     for rate in (100, 1000):
         step = 1.0 / rate
         plant_cpu, slips, heard, ok = _measure([_plant_argv(step)], seconds, diag)
@@ -391,10 +399,22 @@ def bench_cpu(quick, diag):
                                                                        '; exit != 0'))
 
 
+def bench_substeps(quick, diag):
+    """The sub-stepping goal: 10 kHz physics with 1 kHz frames, 0 slips."""
+    seconds = 3.0 if quick else 30.0
+    cpu, slips, heard, ok = _measure(
+        [_plant_argv(0.001, extra=['-p', 'substeps:=10'])], seconds, diag)
+    plain, _, _, _ = _measure([_plant_argv(0.001)], seconds, diag)
+    row('rate', f'1 kHz frames x substeps 10 (10 kHz physics), slips over {seconds:g} s',
+        float(slips) if heard else 'n/a', None,
+        note=f'{cpu * 100:.0f} % of a core (substeps 1: {plain * 100:.0f} %); goal 0 slips: '
+        + ('met' if heard and slips == 0 and ok else 'not met'))
+
+
 def bench_rate(quick, diag):
     """Highest frame rate with 0 slips, with publish_every 1 and 10."""
-    seconds = 5.0 if quick else 30.0
-    ladder = (1000, 2000, 3000) if quick else (1000, 2000, 3000, 4000, 5000, 7000, 10000)
+    seconds = 3.0 if quick else 30.0
+    ladder = (1000, 2000) if quick else (1000, 2000, 3000, 4000, 5000, 7000, 10000)
     for every in (1, 10):
         best, last = None, None
         for rate in ladder:
@@ -430,33 +450,53 @@ def bench_latency(quick):
     except ImportError as err:
         row('latency', 'loop hops', 'n/a', None, note=str(err))
         return
-    for name in SCENARIOS[1:2] if quick else SCENARIOS:
-        try:
-            result = online.run(load_scenario(name))
-        except Exception as err:  # noqa: B902 - report any failure of one scenario
-            row('latency', f'{name} loop', 'n/a', None, note=f'{type(err).__name__}: {err}')
+    with tempfile.TemporaryDirectory() as tmp:
+        event = pathlib.Path(tmp) / 'event.yaml'
+        for trigger in ('timer', 'event'):
+            for name in SCENARIOS[1:2] if quick else SCENARIOS:
+                event.write_text(f'/{name}/sensor:\n  ros__parameters:\n    trigger: event\n'
+                                 f'/{name}/controller:\n  ros__parameters:\n'
+                                 '    trigger: event\n')
+                files = [str(event)] if trigger == 'event' else []
+                try:
+                    scenario = load_scenario(name, params_files=files)
+                    _, health = online.run(scenario)
+                except Exception as err:  # noqa: B902 - report a failed scenario, go on
+                    row('latency', f'{name} ({trigger})', 'n/a', None,
+                        note=f'{type(err).__name__}: {err}')
+                    continue
+                _latency_rows(name, trigger, health, raw, scenario.step_size,
+                              health.window.get('slips', 0))
+
+
+def _latency_rows(name, trigger, health, raw, frame, slips):
+    """Add the hops of one online run."""
+    latency = getattr(health, 'latency', {}) or {}
+    for hop in ('plant_sensor', 'sensor_command', 'command_plant', 'loop'):
+        values = latency.get(hop) or []
+        if not values:
             continue
-        health = result[1] if isinstance(result, tuple) else getattr(result, 'health', None)
-        latency = getattr(health, 'latency', {}) or {}
-        for hop in ('plant_sensor', 'sensor_command', 'command_plant', 'loop'):
-            values = latency.get(hop) or []
-            if not values:
-                continue
-            median = float(np.median(values))
-            row('latency', f'{name} {hop.replace("_", " -> ")} median / p95 [ms]',
-                f'{median * 1e3:.2f} / {np.percentile(values, 95) * 1e3:.2f}',
-                f'{raw * 1e3:.3f}' if raw else None,
-                ratio=median / raw if raw else None, note='vs raw one-way hop median')
+        median = float(np.median(values))
+        p95 = float(np.percentile(values, 95))
+        note = 'ratio: median vs raw one-way hop median'
+        if hop == 'loop' and trigger == 'event':
+            note += (f'; goal p95 <= frame + 2 ms = {(frame + 0.002) * 1e3:.1f} ms: '
+                     + ('met' if p95 <= frame + 0.002 else 'not met'))
+        row('latency', f'{name} ({trigger}) {hop.replace("_", " -> ")} median / p95 [ms]',
+            f'{median * 1e3:.2f} / {p95 * 1e3:.2f}', f'{raw * 1e3:.3f}' if raw else None,
+            ratio=median / raw if raw else None,
+            note=note + (f'; {slips} plant slips in the window' if slips else ''))
 
 
 def bench_plants(quick, diag):
     """Plants at 100 Hz with 0 slips, one per process and many per process."""
-    seconds = 5.0 if quick else 30.0
-    counts = (4, 8) if quick else (8, 16, 24, 32)
+    seconds = 3.0 if quick else 30.0
+    counts = (4,) if quick else (8, 16, 24, 32)
     best = None
     for n in counts:
         argvs = [_plant_argv(0.01, namespace=f'/bench{i}') for i in range(n)]
-        cpu, slips, heard, ok = _measure(argvs, seconds, diag, warmup=3.0 + 0.3 * n)
+        cpu, slips, heard, ok = _measure(argvs, seconds, diag,
+                                         warmup=WARMUP[MODE[0]] + 0.3 * n)
         if heard < n or slips != 0 or not ok:
             row('plants', f'{n} plant processes at 100 Hz', 'slipped', None,
                 note=f'{int(slips) if slips == slips else "?"} slips, {heard} heard')
@@ -472,10 +512,11 @@ def bench_plants(quick, diag):
             note='no plant_host executable yet')
         return
     best = None
-    for n in ((25, 50) if quick else (25, 50, 75, 100)):
+    for n in ((50,) if quick else (25, 50, 75, 100)):
         argv = [str(host)] + [f'table:/host{i}' for i in range(n)] + [
             '--ros-args', '-p', 'diagnostics_period:=0.5']
-        cpu, slips, heard, ok = _measure([argv], seconds, diag, warmup=3.0 + 0.1 * n)
+        cpu, slips, heard, ok = _measure([argv], seconds, diag,
+                                         warmup=WARMUP[MODE[0]] + 0.05 * n)
         if heard < n or slips != 0 or not ok:
             row('plants', f'{n} plants in one plant_host at 100 Hz', 'slipped', None,
                 note=f'{int(slips) if slips == slips else "?"} slips, {heard} heard')
@@ -588,6 +629,7 @@ def main(argv=None):
                         help='comma-separated sections: ' + ', '.join(SECTIONS))
     args = parser.parse_args(argv)
     only = [s.strip() for s in args.only.split(',') if s.strip()]
+    MODE[0] = 'quick' if args.quick else 'full'
     unknown = [s for s in only if s not in SECTIONS]
     if unknown:
         parser.error(f"unknown section '{unknown[0]}'; sections: {', '.join(SECTIONS)}")
@@ -612,6 +654,7 @@ def main(argv=None):
             bench_cpu(args.quick, diag)
         if 'rate' in only:
             bench_rate(args.quick, diag)
+            bench_substeps(args.quick, diag)
         if 'latency' in only:
             bench_latency(args.quick)
         if 'plants' in only:
