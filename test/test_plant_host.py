@@ -101,6 +101,13 @@ def test_two_plants_in_one_host(tmp_path):
         future = pause.call_async(SetBool.Request(data=True))
         until(future.done, 'the table pause')
         assert future.result().message == 'paused'
+        # The tank's reset takes it to the bare key's initial level (0.25 m).
+        count = len(states['/h2'])
+        future = resets['/h2'].call_async(Trigger.Request())
+        until(future.done, 'the tank reset')
+        assert future.result().success and 'tank' in future.result().message
+        until(lambda: len(states['/h2']) > count + 2, 'tank frames after reset')
+        assert min(abs(m.position[0] - 0.25) for m in states['/h2'][count:]) < 0.005
         # The tank runs on and follows its input while the table is paused.
         count = len(states['/h2'])
         level = levels[-1]
@@ -108,7 +115,6 @@ def test_two_plants_in_one_host(tmp_path):
             inflow.publish(Float64(data=0.01))
         until(lambda: len(levels) > 20 and levels[-1] > level + 1e-3, 'the tank filling')
         assert len(states['/h2']) > count
-        assert abs(states['/h2'][0].position[0] - 0.25) < 0.05
     finally:
         node.destroy_node()
         if proc.poll() is None:
