@@ -499,7 +499,8 @@ def bench_plants(quick, diag):
                                          warmup=WARMUP[MODE[0]] + 0.3 * n)
         if heard < n or slips != 0 or not ok:
             row('plants', f'{n} plant processes at 100 Hz', 'slipped', None,
-                note=f'{int(slips) if slips == slips else "?"} slips, {heard} heard')
+                note=f'{int(slips) if slips == slips else "?"} slips, {heard} heard; '
+                f'{cpu * 100:.1f} % of a core each')
             break
         best = (n, cpu)
     if best:
@@ -512,14 +513,15 @@ def bench_plants(quick, diag):
             note='no plant_host executable yet')
         return
     best = None
-    for n in ((50,) if quick else (25, 50, 75, 100)):
+    for n in ((25, 50) if quick else (25, 50, 75, 100)):
         argv = [str(host)] + [f'table:/host{i}' for i in range(n)] + [
             '--ros-args', '-p', 'diagnostics_period:=0.5']
         cpu, slips, heard, ok = _measure([argv], seconds, diag,
                                          warmup=WARMUP[MODE[0]] + 0.05 * n)
         if heard < n or slips != 0 or not ok:
             row('plants', f'{n} plants in one plant_host at 100 Hz', 'slipped', None,
-                note=f'{int(slips) if slips == slips else "?"} slips, {heard} heard')
+                note=f'{int(slips) if slips == slips else "?"} slips, {heard} heard; '
+                f'{cpu * 100:.0f} % of a core ({n / cpu:.0f} plants per core at that cost)')
             break
         best = (n, cpu)
     if best:
