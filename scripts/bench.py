@@ -536,8 +536,13 @@ def bench_clock(quick):
     if not script.exists():
         row('clock', 'lockstep real-time factor', 'n/a: no clock yet', None)
         return
-    out = subprocess.run([sys.executable, str(script)] + (['--quick'] if quick else []),
+    # Short runs with --quick when the script takes these options; else its defaults.
+    short = ['--duration', '2', '--paced-seconds', '2'] if quick else []
+    out = subprocess.run([sys.executable, str(script)] + short,
                          capture_output=True, text=True, env=_env(), timeout=900)
+    if short and out.returncode == 2:
+        out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                             env=_env(), timeout=900)
     for line in out.stdout.strip().splitlines() or ['(no output)']:
         row('clock', 'bench_clock.py', line.strip(), None,
             note='' if out.returncode == 0 else f'exit {out.returncode}')
