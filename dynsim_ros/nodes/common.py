@@ -316,10 +316,13 @@ def run_nodes(factory, args=None, executor_class=None):
                         else executor_class(nodes))
             for node in nodes:
                 executor.add_node(node)
-            # spin_once in a loop: the events executor's spin() does not
-            # return when SIGINT shuts the context down.
-            while rclpy.ok():
-                executor.spin_once(timeout_sec=0.1)
+            if executor_class is None:
+                executor.spin()
+            else:
+                # spin_once in a loop: the events executor's spin() does not
+                # return when SIGINT shuts the context down.
+                while rclpy.ok():
+                    executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
