@@ -175,13 +175,13 @@ def _solve_ivp_at(model, u, t, reference):
 def bench_offline(quick):
     """Compare ``simulate``'s stepping and ``loop --offline`` with solve_ivp."""
     from dynsim_ros.numerics import open_loop
-    from dynsim_ros.numerics.integrators import INTEGRATORS
+    from dynsim_ros.numerics.integrators import HOST_INTEGRATORS
     examples = EXAMPLES[2:3] if quick else EXAMPLES
     for plant, preset, spec, duration in examples:
         model = _model(plant, preset)
         inputs, u = _constant_input(model, spec)
         results = {}
-        for name in (('rk4', 'zoh') if quick else tuple(INTEGRATORS)):
+        for name in (('rk4', 'zoh') if quick else tuple(HOST_INTEGRATORS)):
             found = _fixed_step(model, name, inputs, u, duration)
             if found is None:
                 continue

@@ -1,7 +1,7 @@
 """Sub-stepping: a frame of k sub-steps against k frames of step h / k."""
 
 from dynsim_ros.models import make_model
-from dynsim_ros.numerics.integrators import INTEGRATORS, make_integrator
+from dynsim_ros.numerics.integrators import HOST_INTEGRATORS, make_integrator
 from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.signals import Signal
 from dynsim_ros.numerics.simulation import Simulation
@@ -30,7 +30,7 @@ def _run(model, name, policy, h, frames, sample, substeps=1):
 
 
 #: Every integrator on the linear table, and on the nonlinear tank all but zoh.
-CASES = [(n, p) for n in INTEGRATORS for p in LEVELS if (n, p) != ('zoh', 'tank')]
+CASES = [(n, p) for n in HOST_INTEGRATORS for p in LEVELS if (n, p) != ('zoh', 'tank')]
 
 
 @pytest.mark.parametrize('name, plant', CASES)
