@@ -94,7 +94,7 @@ def huge_gain_sim():
 
 
 def test_frame_guard_refuses_the_sample_that_overflows_and_keeps_the_good_one():
-    """An input of 1e-305 is fine, 1e4 overflows: that frame runs with 1e-305, 1e4 is refused."""
+    """An input of 1e-305 is fine, 1e5 overflows: that frame runs with 1e-305, 1e5 is refused."""
     sim = huge_gain_sim()
     stream = InputStream(['u'], [sim.model.input_range('u')])
     good = np.zeros(1)
@@ -104,9 +104,9 @@ def test_frame_guard_refuses_the_sample_that_overflows_and_keeps_the_good_one():
     # Euler: x1 = x0 + h (-x0 + b u) = 0.1 * 1e305 * 1e-305.
     assert sim.x[0] == pytest.approx(0.1, rel=1e-12)
     good = stream.sample(0)
-    assert stream.offer('u', 1e4, H_NS // 2) is None       # in range: 1e4 < 1e6
+    assert stream.offer('u', 1e5, H_NS // 2) is None       # in range: 1e5 < 1e6
     ok, refused = advance_guarded(sim, stream, H_NS, H_NS, good)
-    assert ok and refused == [('u', 1e4)]
+    assert ok and refused == [('u', 1e5)]
     assert sim.n == 2
     assert sim.x[0] == pytest.approx(0.1 + H * (-0.1 + 1.0), rel=1e-12)
     assert stream.rejected['u'] == 1 and stream.accepted['u'] == 1
@@ -121,9 +121,9 @@ def test_frame_guard_outputs_refuse_the_overflowing_sample():
     model = LTI(a=[-1.0], b=[1.0], c=[1.0], d=[HUGE_B], initial_state=[2.0])
     sim = Simulation(model, make_integrator('euler'), make_policy('hold'), H)
     stream = InputStream(['u'], [model.input_range('u')])
-    stream.offer('u', 1e4, 0)
+    stream.offer('u', 1e5, 0)
     u, y, dx, refused = outputs_guarded(sim, stream, 0, np.zeros(1))
-    assert refused == [('u', 1e4)] and u[0] == 0.0
+    assert refused == [('u', 1e5)] and u[0] == 0.0
     assert y[0] == 2.0 and dx[0] == -2.0
 
 
@@ -139,7 +139,7 @@ def test_snapshot_restore_gives_the_frame_as_if_never_tried(method):
         tried.advance(lambda c: [0.5])
         straight.advance(lambda c: [0.5])
     snapshot = tried.snapshot()
-    tried.advance(lambda c: [1e4])
+    tried.advance(lambda c: [1e5])
     tried.restore(snapshot)
     for u in (0.25, 0.75):
         tried.advance(lambda c, u=u: [u])
@@ -201,13 +201,13 @@ def test_tank_refuses_1e308_and_keeps_publishing(ros):
 
 @pytest.mark.ros
 def test_lti_overflowing_sample_is_refused_not_a_fault(ros):
-    """In range but overflowing (b = 1e305, u = 1e4): refused, the plant keeps running."""
+    """In range but overflowing (b = 1e305, u = 1e5): refused, the plant keeps running."""
     lti = Harness('lti', {'a': [-1.0], 'b': [HUGE_B], 'c': [1.0], 'integrator': 'euler',
                           'step_size': H, 'diagnostics_period': 0.1})
     try:
         lti.set_input('u', 1e-305)
         run_frames(lti, 0, 1, H_NS)
-        lti.set_input('u', 1e4)
+        lti.set_input('u', 1e5)
         run_frames(lti, 2, 4, H_NS)
         assert lti.node.inputs.rejected['u'] == 1
         expected = [0.0]
