@@ -1,0 +1,95 @@
+"""The clock's pacing and lockstep arithmetic, without ROS (runtime/clock.py)."""
+
+from dynsim_ros.runtime.clock import (
+    CountedInput, Lockstep, Pacer, parse_stream, parse_streams, Stream, TickQueue, to_ns)
+import pytest
+
+MS = 1_000_000
+
+
+def test_stream_parse_and_counts():
+    s = parse_stream('/aircraft_pitch/command:0.02:0.02')
+    assert s == Stream('/aircraft_pitch/command', 20 * MS, 20 * MS)
+    assert s.spec == '/aircraft_pitch/command:0.02:0.02'
+    # instants 20, 40, 60 ms after the start
+    assert [s.due(t * MS) for t in (0, 19, 20, 39, 40, 60)] == [0, 0, 1, 1, 2, 3]
+    assert [s.before(t * MS) for t in (0, 20, 21, 40, 41)] == [0, 0, 1, 1, 2]
+    assert s.is_due(40 * MS) and not s.is_due(30 * MS) and not s.is_due(0)
+    assert parse_stream('state:0.01') == Stream('state', 10 * MS, 0)
+
+
+@pytest.mark.parametrize('text', ['command', 'command:0', 'command:-1', 'command:x',
+                                  'command:0.1:-0.1', '9bad:0.1', 'a:0.1:0:1', 'a:nan'])
+def test_stream_parse_refuses(text):
+    with pytest.raises(ValueError, match=r"parameter 'participants' entry .*TOPIC:PERIOD"):
+        parse_stream(text)
+
+
+def test_streams_refuse_a_topic_twice():
+    with pytest.raises(ValueError, match="'a' more than once"):
+        parse_streams(['a:0.1', 'a:0.2'])
+
+
+def test_pacer_deadlines_and_rate_change_without_jump():
+    p = Pacer(10 * MS, 1.0)
+    p.start(0, 1_000 * MS)
+    assert p.deadline(0) == 1_000 * MS and p.deadline(5) == 1_050 * MS
+    # From tick 5 on at rate 2: tick 5 keeps its deadline, then 5 ms per tick.
+    p.set_rate(2.0, 5)
+    assert p.deadline(5) == 1_050 * MS
+    assert p.deadline(7) == 1_060 * MS
+    p.set_rate(0.5, 7)
+    assert p.deadline(7) == 1_060 * MS and p.deadline(8) == 1_080 * MS
+    assert p.interval() == 20 * MS
+    with pytest.raises(ValueError, match='real_time_factor'):
+        p.set_rate(0.0, 8)
+
+
+def test_lockstep_owed_waits_timeouts_skip():
+    book = Lockstep([Stream('state', 10 * MS), Stream('command', 20 * MS, 20 * MS)], 10 * MS)
+    assert book.owed(0) == {'state': 1}
+    book.received('state')
+    assert book.complete(0)
+    assert book.owed(1) == {'state': 1}
+    book.received('state')
+    assert book.owed(2) == {'state': 1, 'command': 1}
+    book.received('state')
+    book.note_wait(book.owed(2))
+    book.timed_out(book.owed(2))
+    assert book.waits == {'state': 0, 'command': 1}
+    assert book.timeouts == {'state': 0, 'command': 1}
+    book.skip(book.owed(2))
+    assert book.complete(2)
+    # A skipped message is not owed again; the next one is.
+    book.received('state')
+    assert book.owed(4) == {'state': 1, 'command': 1}
+    book.restart()
+    assert book.owed(0) == {'state': 1}
+
+
+def test_counted_input_uses_samples_made_before():
+    cmd = CountedInput(Stream('command', 20 * MS))
+    assert cmd.needed_before(0) == 0           # nothing made before the start
+    assert cmd.needed_before(20 * MS) == 1     # the sample of instant 0
+    assert cmd.needed_before(30 * MS) == 2     # instants 0 and 20 ms
+    assert cmd.add(1.5) == 0 and cmd.add(2.5) == 20 * MS
+    assert cmd.ready(2) and not cmd.ready(3)
+
+
+def test_tick_queue_due_in_order_and_restart():
+    q = TickQueue(20 * MS)
+    assert not q.clock(5_000 * MS)            # the start: instant 0 is due
+    assert q.pending() == 0
+    q.finish()
+    q.clock(5_010 * MS)
+    assert q.pending() is None
+    q.clock(5_050 * MS)                       # instants 20 and 40 ms
+    assert q.pending() == 20 * MS
+    q.finish()
+    assert q.pending() == 40 * MS
+    assert q.clock(0)                         # restarted from 0
+    assert q.restarts == 1 and q.pending() == 0 and q.start == 0
+
+
+def test_to_ns_rounds():
+    assert to_ns(0.01) == 10 * MS and to_ns(0.1 + 0.2) == 300 * MS
