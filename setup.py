@@ -24,6 +24,7 @@ console_scripts = [
     'signal = dynsim_ros.nodes.signal_node:main',
     'advise = dynsim_ros.cli.advise:main',
     'plant_host = dynsim_ros.nodes.plant_host:main',
+    'clock = dynsim_ros.nodes.clock_node:main',
 ] + [
     f'{executable(plant)} = dynsim_ros.nodes.plant_node:main_{plant}' for plant in MODELS
 ]

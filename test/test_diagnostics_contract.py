@@ -12,7 +12,7 @@ def test_status_names_are_the_fully_qualified_name_and_the_role():
     """``<fqn>: <role>`` for every role; an unknown role is refused."""
     assert status_name('/tank/controller', CONTROLLER) == '/tank/controller: controller'
     assert status_name('/tank', PLANT) == '/tank: plant'
-    assert ROLES == ('plant', 'sensor', 'controller', 'signal')
+    assert ROLES == ('plant', 'sensor', 'controller', 'signal', 'clock')
     with pytest.raises(ValueError, match='plant, sensor, controller, signal'):
         status_name('/x', 'actuator')
 

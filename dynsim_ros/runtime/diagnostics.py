@@ -15,8 +15,8 @@ import math
 OK, WARN, ERROR = 0, 1, 2
 
 #: Roles, the suffix of a status name.
-PLANT, SENSOR, CONTROLLER, SIGNAL = 'plant', 'sensor', 'controller', 'signal'
-ROLES = (PLANT, SENSOR, CONTROLLER, SIGNAL)
+PLANT, SENSOR, CONTROLLER, SIGNAL, CLOCK = 'plant', 'sensor', 'controller', 'signal', 'clock'
+ROLES = (PLANT, SENSOR, CONTROLLER, SIGNAL, CLOCK)
 
 #: Wall-clock period of the sensor's, controller's and signal's statuses [s].
 STATUS_PERIOD = 1.0
@@ -117,6 +117,21 @@ class SignalKeys:
     SAMPLE_TIME = 'sample_time'
     VALUE = 'value'
     PUBLISHED = 'published'
+
+
+class ClockKeys:
+    """Keys of the clock node's status (``LOCKSTEP_*`` and ``MESSAGES`` are prefixes)."""
+
+    MODE = 'mode'
+    STATE = 'state'
+    SIMULATED_TIME = 'simulated_time'
+    TICKS_PUBLISHED = 'ticks_published'
+    REAL_TIME_FACTOR = 'real_time_factor'
+    REAL_TIME_FACTOR_ACHIEVED = 'real_time_factor_achieved'
+    CATCH_UP_SLIPS = 'catch_up_slips'
+    LOCKSTEP_WAITS = 'lockstep_waits'
+    LOCKSTEP_TIMEOUTS = 'lockstep_timeouts'
+    MESSAGES = 'messages'
 
 
 def input_key(prefix, input_name):
