@@ -11,8 +11,11 @@ from dynsim_ros.control import controller_class, CONTROLLER_TYPES
 from dynsim_ros.nodes.common import (
     finite, ParameterBinding, refuse_unknown_overrides, run_node, WARN_PERIOD)
 from dynsim_ros.nodes.diagnostics import StatusPublisher
+from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, publisher, subscription
+from dynsim_ros.runtime.clock import to_ns
 from dynsim_ros.runtime.diagnostics import (
     CONTROLLER, ControllerKeys, ERROR, OK, STATUS_PERIOD, WARN)
+from dynsim_ros.settings.clock import LOCKSTEP_PARAMETERS
 from dynsim_ros.settings.controller import NODE_PARAMETERS, setpoint_signal, TYPE_PARAMETER
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -36,8 +39,9 @@ class ControllerNode(Node):
         self._cls = controller_class(self._type)
         self._names = tuple(p.name for p in self._cls.parameters)
         foreign = self._warn_foreign_parameters()
-        self._binding = ParameterBinding(self, self._cls.parameters + NODE_PARAMETERS,
-                                         check=self._check, on_change=self._on_change)
+        self._binding = ParameterBinding(self, self._cls.parameters + NODE_PARAMETERS
+                                         + LOCKSTEP_PARAMETERS, check=self._check,
+                                         on_change=self._on_change)
         refuse_unknown_overrides(self, f'the {self._type} controller node', foreign)
         values = self._binding.values
         self.controller = self._cls(**{n: values[n] for n in self._names})
@@ -52,20 +56,32 @@ class ControllerNode(Node):
         self.counts = {'commands': 0, 'saturated': 0, 'rejected_measurements': 0,
                        'rejected_setpoints': 0}
 
-        self._command_pub = self.create_publisher(Float64, 'command', 10)
+        lockstep = values['lockstep']
+        self._command_pub = publisher(self, Float64, 'command', 10, lockstep)
         self._setpoint_pub = None
         if self._profile is not None:
-            self._setpoint_pub = self.create_publisher(Float64, 'setpoint', 10)
+            self._setpoint_pub = publisher(self, Float64, 'setpoint', 10, lockstep)
         self._status_pub = StatusPublisher(self, CONTROLLER,
                                            hardware_id=self.get_fully_qualified_name())
-        self.create_subscription(Float64, 'measurement', self._on_measurement, 10)
-        self.create_subscription(Float64, 'setpoint', self._on_setpoint, 10)
+        self._subs = [subscription(self, Float64, 'measurement', self._on_measurement, 10,
+                                   lockstep),
+                      subscription(self, Float64, 'setpoint', self._on_setpoint, 10,
+                                   lockstep)]
 
         self._start = self.get_clock().now()
         self._diag_last = (self._start, 0)
-        self._event = values['trigger'] == 'event'
-        self.create_timer(self.controller.sample_time,
-                          self._watch if self._event else self._tick)
+        self._event = values['trigger'] == 'event' and not values['lockstep']
+        self._lockstep = None
+        self._lockstep_age = None
+        if values['lockstep']:
+            topics = ('measurement',) + (() if self._profile is not None else ('setpoint',))
+            self._counted = lockstep_inputs(self, values, topics)
+            self._lockstep = Follower(self, values, to_ns(self.controller.sample_time),
+                                      self._lockstep_ready, self._lockstep_tick,
+                                      self._lockstep_restart)
+        else:
+            self.create_timer(self.controller.sample_time,
+                              self._watch if self._event else self._tick)
         self.create_timer(STATUS_PERIOD, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
@@ -122,7 +138,10 @@ class ControllerNode(Node):
 
     def _on_measurement(self, msg):
         """Keep the latest finite measurement and when it arrived."""
-        if self._accept('measurement', msg.data):
+        if self._lockstep is not None:
+            self._counted['measurement'].add(msg.data)
+            self._lockstep.run()
+        elif self._accept('measurement', msg.data):
             self._measurement = msg.data
             self._measurement_time = self.get_clock().now()
             if self._event:
@@ -130,8 +149,45 @@ class ControllerNode(Node):
 
     def _on_setpoint(self, msg):
         """Keep the latest finite setpoint (ignored while a profile is in use)."""
-        if self._profile is None and self._accept('setpoint', msg.data):
+        if self._lockstep is not None:
+            if 'setpoint' in self._counted:
+                self._counted['setpoint'].add(msg.data)
+                self._lockstep.run()
+        elif self._profile is None and self._accept('setpoint', msg.data):
             self._topic_setpoint = msg.data
+
+    # Lockstep ---------------------------------------------------------------
+
+    def _lockstep_ready(self, elapsed):
+        """Return whether the samples made before instant ``elapsed`` have all arrived."""
+        return all(c.ready(c.needed_before(elapsed)) for c in self._counted.values())
+
+    def _latest_finite(self, topic, elapsed):
+        """Return ``(value, instant)`` of the latest finite sample made before ``elapsed``."""
+        counted = self._counted[topic]
+        for k in range(counted.needed_before(elapsed) - 1, -1, -1):
+            value = counted.values[k]
+            if finite(value):
+                return value, counted.stream.instant(k)
+        return None, None
+
+    def _lockstep_restart(self):
+        """Forget the counted samples: the clock went back, the profile starts again."""
+        for counted in self._counted.values():
+            counted.restart()
+
+    def _lockstep_tick(self, elapsed):
+        """One lockstep sample at ``elapsed`` [ns] after the first tick."""
+        value, instant = self._latest_finite('measurement', elapsed)
+        if value is not None:
+            self._measurement = value
+            self._measurement_time = instant
+        if 'setpoint' in self._counted:
+            self._topic_setpoint = self._latest_finite('setpoint', elapsed)[0]
+        age = None if self._measurement_time is None else \
+            (elapsed - self._measurement_time) * 1e-9
+        self._lockstep_age = age
+        self._sample(elapsed * 1e-9, age)
 
     # Sampling ---------------------------------------------------------------
 
@@ -139,6 +195,8 @@ class ControllerNode(Node):
         """Return the age of the last measurement [s] (node clock), or None before one."""
         if self._measurement_time is None:
             return None
+        if self._lockstep is not None:
+            return self._lockstep_age
         now = self.get_clock().now() if now is None else now
         return (now - self._measurement_time).nanoseconds * 1e-9
 
@@ -150,18 +208,21 @@ class ControllerNode(Node):
             self._tick()
 
     def _tick(self):
-        """One sample: choose the setpoint, run or pause the controller, publish."""
-        values = self._binding.values
+        """Timer: one sample at the node clock's time."""
         now = self.get_clock().now()
+        self._sample((now - self._start).nanoseconds * 1e-9, self.measurement_age(now))
+
+    def _sample(self, t, age):
+        """Sample at ``t`` [s since start]: choose the setpoint, run the controller, publish."""
+        values = self._binding.values
         if self._profile is not None:
-            self.setpoint = self._profile((now - self._start).nanoseconds * 1e-9)
+            self.setpoint = self._profile(t)
             self._setpoint_pub.publish(Float64(data=self.setpoint))
         elif self._topic_setpoint is not None:
             self.setpoint = self._topic_setpoint
         else:
             self.setpoint = values['initial_setpoint']
 
-        age = self.measurement_age(now)
         timeout = values['measurement_timeout']
         if age is None:
             action, command = 'waiting', values['failsafe_command']

@@ -20,13 +20,15 @@ from dynsim_ros.nodes.common import (
     ParameterBinding, params_files, refuse_unknown_overrides, run_node, StartupError,
     WARN_PERIOD)
 from dynsim_ros.nodes.diagnostics import StatusPublisher
+from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, publisher, subscription
 from dynsim_ros.runtime.diagnostics import input_key, NOT_AVAILABLE, PLANT, PlantKeys
 from dynsim_ros.runtime.frame_guard import advance_guarded, outputs_guarded
 from dynsim_ros.runtime.input_stream import InputStream
 from dynsim_ros.runtime.plant_health import (
     assess, FAULT, FINISHED, PAUSED, RUNNING, WAITING)
-from dynsim_ros.runtime.scheduling import FrameScheduler
+from dynsim_ros.runtime.scheduling import Due, FrameScheduler
 from dynsim_ros.runtime.timing_stats import TimingStats
+from dynsim_ros.settings.clock import LOCKSTEP_PARAMETERS
 from dynsim_ros.settings.paramfile import ParamFileError, read_blocks
 from dynsim_ros.settings.params import ParameterError
 from dynsim_ros.settings.plant import all_parameters, fault_parameters
@@ -45,6 +47,9 @@ from std_srvs.srv import SetBool, Trigger
 #: frames (a late wake-up, a /clock step of many frames) reaches a
 #: subscriber whose own queue is deep enough.
 FRAME_QUEUE = 1000
+
+#: The lockstep parameters (settings/clock.py), which the plant setup does not take.
+_LOCKSTEP_NAMES = {p.name for p in LOCKSTEP_PARAMETERS}
 
 
 def _names(model):
@@ -92,7 +97,8 @@ class PlantNode(Node):
         # The values given decide the parameters of some plants (an fmu's
         # come from the file its fmu_path names).
         specs = all_parameters(plant, {name: param.value for name, param
-                                       in self._parameter_overrides.items()})
+                                       in self._parameter_overrides.items()
+                                       if name not in _LOCKSTEP_NAMES}) + LOCKSTEP_PARAMETERS
         self._params = ParameterBinding(self, specs, check=self._check,
                                         on_change=self._on_change)
         values = self._params.values
@@ -121,28 +127,36 @@ class PlantNode(Node):
         self._stale = set()
         self._ever_started = False
 
-        self._state_pub = self.create_publisher(JointState, 'state', FRAME_QUEUE)
-        self._value_pubs = {name: self.create_publisher(Float64, name, FRAME_QUEUE)
+        lockstep = values['lockstep']
+        self._state_pub = publisher(self, JointState, 'state', FRAME_QUEUE, lockstep)
+        self._value_pubs = {name: publisher(self, Float64, name, FRAME_QUEUE, lockstep)
                             for name in self._topics}
         self._status_pub = StatusPublisher(self, PLANT)
-        self._subs = [self.create_subscription(
-            Float64, name, lambda msg, name=name: self._on_input(name, msg), 10)
-            for name in self._input_names]
+        self._subs = [subscription(
+            self, Float64, name, lambda msg, name=name: self._on_input(name, msg), 10,
+            lockstep) for name in self._input_names]
         self._reset_srv = self.create_service(Trigger, 'reset', self._on_reset)
         self._pause_srv = self.create_service(SetBool, 'pause', self._on_pause)
 
-        self._timer = self.create_timer(self._h, self._tick)
-        self._timer.timer_period_ns = self._h_ns
+        self._follower = None
+        if values['lockstep']:
+            self._counted = lockstep_inputs(self, values, self._input_names)
+            self._follower = Follower(self, values, self._h_ns, self._lockstep_ready,
+                                      self._lockstep_frame, self._lockstep_restart)
         self._diag_timer = self.create_timer(
             values['diagnostics_period'], self._publish_diagnostics,
             clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._timer = self._wake = self._jump_handle = None
+        if self._follower is None:
+            self._timer = self.create_timer(self._h, self._tick)
+            self._timer.timer_period_ns = self._h_ns
         # A simulated clock wakes the node on every /clock message: a guard
         # condition triggered by the clock's jump callback runs the frames
         # in the executor, so each clock step runs exactly its frames.  In
         # real time the clock never jumps: no guard condition, so the node
         # also runs on executors without them (plant_host's events executor).
-        self._wake = self._jump_handle = None
-        if self.get_parameter('use_sim_time').value:
+        # In lockstep the node's own /clock subscription drives it.
+        if self._follower is None and self.get_parameter('use_sim_time').value:
             self._wake = self.create_guard_condition(self._tick)
             self._jump_handle = self.get_clock().create_jump_callback(
                 JumpThreshold(min_forward=Duration(nanoseconds=1),
@@ -217,7 +231,8 @@ class PlantNode(Node):
             time, for other state, input or output names than at start.
 
         """
-        setup = setup_plant(self._plant, values)
+        setup = setup_plant(self._plant, {k: v for k, v in values.items()
+                                          if k not in _LOCKSTEP_NAMES})
         names = _names(setup.model)
         if self._sim is not None and names != (self._states, self._input_names, self._outputs):
             raise ParameterError('names', [list(n) for n in names],
@@ -268,7 +283,15 @@ class PlantNode(Node):
 
     def _on_input(self, name, msg):
         """Input subscription: keep a valid sample, ignore and count a bad one."""
-        reason = self._inputs.offer(name, msg.data, self._now())
+        if self._follower is not None:
+            # Lockstep: the sample belongs to its producer's instant, by count; it is
+            # in force just after that instant (so a frame at it still has the old one).
+            instant = self._counted[name].add(msg.data)
+            at = (self._follower.start or 0) + instant + 1
+            reason = self._inputs.offer(name, msg.data, at, ordered=False)
+            self._follower.run()
+        else:
+            reason = self._inputs.offer(name, msg.data, self._now())
         if reason is not None:
             self.get_logger().warn(
                 f"input '{name}' sample {reason}; ignored, the previous sample stays "
@@ -319,7 +342,7 @@ class PlantNode(Node):
     def _tick(self):
         """Timer / clock wake-up: run every frame due now."""
         sched = self._scheduler
-        if sched.paused or self._finished:
+        if sched.paused or self._finished or self._follower is not None:
             return
         now = self._now()
         if now == 0 and self._sim_time():
@@ -352,10 +375,39 @@ class PlantNode(Node):
         if self._fault is None:
             self._inputs.prune(sched.stamp(self._sim.n))
 
+    def _lockstep_ready(self, elapsed):
+        """Return whether frame ``elapsed`` [ns after the first tick] has its inputs."""
+        last = elapsed + round(max(self._sim.sample_times(), default=0.0) * self._h_ns)
+        return all(c.ready(c.needed_before(last)) for c in self._counted.values())
+
+    def _lockstep_frame(self, elapsed):
+        """Lockstep: publish the frame at ``elapsed`` [ns after the start], compute the next."""
+        sched = self._scheduler
+        if not sched.started:
+            self._anchor(self._follower.start + elapsed, first=not self._ever_started)
+        n = sched.next_frame
+        sched.next_frame += 1
+        self._stats.record_due(Due(n, 1))
+        self._run_frame(n)
+        if self._fault is None and self._sim.n == n:
+            self._advance()
+        if self._fault is None:
+            self._inputs.prune(sched.stamp(self._sim.n))
+
+    def _lockstep_restart(self):
+        """Lockstep: the clock went back; frames and input counts start again there."""
+        now = self._follower.start
+        self._scheduler.start(now)
+        self._inputs.clock_reset(now)
+        self._stats.record_due(Due(self._scheduler.next_frame, 0, backward=True))
+        for counted in self._counted.values():
+            counted.restart()
+
     def _anchor(self, now, first=False):
         """Anchor the next frame at ``now`` and re-phase the timer (``first``: the first start)."""
         self._scheduler.start(now)
-        self._timer.reset()
+        if self._timer is not None:
+            self._timer.reset()
         if first:
             # Samples taken before the clock started (stamped 0 under a
             # simulated clock) count as arriving at the start.
@@ -417,11 +469,12 @@ class PlantNode(Node):
         msg.name = list(self._states)
         msg.position = [float(v) for v in sim.x]
         msg.velocity = [float(v) for v in dx]
-        self._state_pub.publish(msg)
         values = dict(zip(self._states, sim.x))
         values.update(zip(self._outputs, y))
         for name in self._topics:
             self._value_pubs[name].publish(Float64(data=float(values[name])))
+        # Last, so that a state message means the whole frame is out (lockstep counts it).
+        self._state_pub.publish(msg)
 
     @staticmethod
     def _format(names, values):

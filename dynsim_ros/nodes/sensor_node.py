@@ -9,9 +9,12 @@ model's ``measurement``; reports rate, input age and counts on
 from dynsim_ros.nodes.common import (
     finite, ParameterBinding, refuse_unknown_overrides, run_node, WARN_PERIOD)
 from dynsim_ros.nodes.diagnostics import StatusPublisher
+from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, publisher, subscription
+from dynsim_ros.runtime.clock import to_ns
 from dynsim_ros.runtime.diagnostics import (
     NOT_AVAILABLE, OK, SENSOR, SensorKeys, STATUS_PERIOD, WARN)
 from dynsim_ros.sensors import SensorModel
+from dynsim_ros.settings.clock import LOCKSTEP_PARAMETERS
 from dynsim_ros.settings.sensor import all_parameters
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -46,7 +49,7 @@ class SensorNode(Node):
     def __init__(self, node_name='sensor', **kwargs):
         super().__init__(node_name, **kwargs)
         self._binding = ParameterBinding(
-            self, all_parameters(),
+            self, all_parameters() + LOCKSTEP_PARAMETERS,
             check=lambda values: SensorModel.validate(_model_values(values)),
             on_change=self._changed)
         refuse_unknown_overrides(self, 'the sensor node')
@@ -60,11 +63,20 @@ class SensorNode(Node):
         self.published = 0
         self._report = None
         self._rejected_reported = 0
-        self._publisher = self.create_publisher(Float64, 'measurement', 10)
+        lockstep = self._binding['lockstep']
+        self._publisher = publisher(self, Float64, 'measurement', 10, lockstep)
         self._status_pub = StatusPublisher(self, SENSOR, hardware_id='dynsim_ros sensor')
-        self.create_subscription(Float64, 'input', self._on_input, 10)
-        self._event = self._binding['trigger'] == 'event'
-        if not self._event:
+        self._input_sub = subscription(self, Float64, 'input', self._on_input_message, 10,
+                                       lockstep)
+        self._event = self._binding['trigger'] == 'event' and not lockstep
+        self._lockstep = None
+        if self._binding['lockstep']:
+            self._counted = lockstep_inputs(self, self._binding.values, ('input',))['input']
+            self._lockstep = Follower(self, self._binding.values,
+                                      to_ns(self._binding['sample_time']),
+                                      self._lockstep_ready, self._lockstep_sample,
+                                      self._counted.restart)
+        elif not self._event:
             self.create_timer(self._binding['sample_time'], self._on_sample)
         self.create_timer(STATUS_PERIOD, self._on_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -115,6 +127,42 @@ class SensorNode(Node):
         self.received += 1
         if self._event:
             self._on_sample()
+
+    def _on_input_message(self, msg):
+        """Input subscription: in lockstep count every message, then take it as usual."""
+        if self._lockstep is not None:
+            self._counted.add(msg.data)
+        self._on_input(msg)
+        if self._lockstep is not None:
+            self._lockstep.run()
+
+    def _lockstep_needed(self, elapsed):
+        """Return how many input samples the lockstep instant ``elapsed`` waits for."""
+        stream = self._counted.stream
+        # The latest made strictly before the instant; at the start, the one made then.
+        return max(stream.before(elapsed), min(stream.due(elapsed), 1))
+
+    def _lockstep_ready(self, elapsed):
+        """Return whether the sample the lockstep instant ``elapsed`` uses has arrived."""
+        return self._counted.ready(self._lockstep_needed(elapsed))
+
+    def _lockstep_sample(self, elapsed):
+        """
+        Take the lockstep sample of instant ``elapsed`` and publish it.
+
+        A sample the sensor does not deliver (no input yet, dropout, delay
+        line filling) is published as NaN, so that every instant has its
+        message and a receiver can count them.
+        """
+        needed = self._lockstep_needed(elapsed)
+        value = None
+        if needed:
+            sample = self._counted.values[needed - 1]
+            if finite(sample):
+                value = self.sensor.sample(float(sample))
+        self._publisher.publish(Float64(data=float('nan') if value is None else value))
+        if value is not None:
+            self.published += 1
 
     def _on_sample(self):
         """Take one sample of the latest input and publish the measurement, if any."""

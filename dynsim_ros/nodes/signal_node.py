@@ -3,12 +3,17 @@ The ``signal`` node: a scalar signal of time on a topic, e.g. a disturbance step
 
 Publishes ``profile`` (a :class:`dynsim_ros.numerics.signals.Signal` SPEC) at
 the time since the node started on ``signal`` every ``sample_time``, and a
-status on ``/diagnostics``.  User manual: ``doc/signal.md``.
+status on ``/diagnostics``; with ``lockstep: true`` at ``k * sample_time``
+after the first ``/clock`` tick, the profile's time counted from that tick.
+User manuals: ``doc/signal.md``, ``doc/clock.md``.
 """
 
 from dynsim_ros.nodes.common import ParameterBinding, refuse_unknown_overrides, run_node
 from dynsim_ros.nodes.diagnostics import StatusPublisher
+from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, publisher
+from dynsim_ros.runtime.clock import to_ns
 from dynsim_ros.runtime.diagnostics import OK, SIGNAL, SignalKeys, STATUS_PERIOD
+from dynsim_ros.settings.clock import LOCKSTEP_PARAMETERS
 from dynsim_ros.settings.signal_source import all_parameters, profile_signal
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -21,16 +26,23 @@ class SignalNode(Node):
     def __init__(self, **kwargs):
         super().__init__('signal', **kwargs)
         self._binding = ParameterBinding(
-            self, all_parameters(), check=lambda values: profile_signal(values['profile']),
+            self, all_parameters() + LOCKSTEP_PARAMETERS,
+            check=lambda values: profile_signal(values['profile']),
             on_change=self._on_change)
         refuse_unknown_overrides(self, 'the signal node')
         self._signal = profile_signal(self._binding['profile'])
-        self._pub = self.create_publisher(Float64, 'signal', 10)
+        self._pub = publisher(self, Float64, 'signal', 10, self._binding['lockstep'])
         self._status_pub = StatusPublisher(self, SIGNAL)
         self.value = None
         self.published = 0
         self._start = self.get_clock().now()
-        self.create_timer(self._binding['sample_time'], self._tick)
+        values = self._binding.values
+        if values['lockstep']:
+            lockstep_inputs(self, values, ())
+            self._follower = Follower(self, values, to_ns(values['sample_time']),
+                                      lambda elapsed: True, self._publish_at)
+        else:
+            self.create_timer(values['sample_time'], self._tick)
         self.create_timer(STATUS_PERIOD, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -41,8 +53,11 @@ class SignalNode(Node):
 
     def _tick(self):
         """Publish the profile's value now."""
-        t = (self.get_clock().now() - self._start).nanoseconds * 1e-9
-        self.value = float(self._signal(t))
+        self._publish_at((self.get_clock().now() - self._start).nanoseconds)
+
+    def _publish_at(self, elapsed):
+        """Publish the profile's value at ``elapsed`` [ns since the start]."""
+        self.value = float(self._signal(elapsed * 1e-9))
         self._pub.publish(Float64(data=self.value))
         self.published += 1
 

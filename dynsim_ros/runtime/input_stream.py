@@ -71,9 +71,14 @@ class InputStream:
         """Note the time the plant starts running [ns] (for never-received inputs)."""
         self._since = int(now)
 
-    def offer(self, name, value, now):
+    def offer(self, name, value, now, ordered=True):
         """
         Take one sample of input ``name`` that arrived at ``now`` [ns].
+
+        With ``ordered`` (the default) a time before a kept sample of any
+        input means the clock went back (:meth:`clock_reset`); with False the
+        times are the samples' own (lockstep) and only each input's own
+        order matters.
 
         Returns
         -------
@@ -92,7 +97,7 @@ class InputStream:
             reason = f'{value!r} is outside the allowed range [{low:g}, {high:g}]'
         else:
             now = int(now)
-            if any(t and now < t[-1] for t in self._times):
+            if ordered and any(t and now < t[-1] for t in self._times):
                 # Arrived "before" a kept sample: the clock went back.
                 self.clock_reset(now)
             self._times[i].append(now)
