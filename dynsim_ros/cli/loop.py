@@ -5,6 +5,8 @@ Usage::
 
     loop SCENARIO [SCENARIO ...] [--duration SECONDS] [--params-file FILE]
          [--offline [--transport sample|none]] [--strict] [--record DIR] [--plot FILE]
+         [--clock wall|paced|lockstep [--real-time-factor R]]
+         [--controller builtin|external] [--controller-command 'CMD ...']
 
 ``SCENARIO`` is ``tank``, ``table``, ``aircraft_pitch`` or ``all`` (every
 one, in that order).  Without ``--offline`` each scenario runs in real time:
@@ -18,6 +20,15 @@ without ROS, as fast as it can (:mod:`dynsim_ros.loop.offline`).  Manual:
 (repeatable) adds ROS 2 parameters files applied after the scenario's own,
 keyed ``/<scenario>/<node>`` or ``/**/<node>`` (and ``dynsim_loop`` for the
 runner's settings), e.g. to retune the controller.
+
+``--clock`` picks the time online runs follow: ``wall`` (the system clock,
+the default), ``paced`` (the ``clock`` node at ``--real-time-factor``) or
+``lockstep`` (the ``clock`` node waits for every node: the same numbers
+every run, equal to ``--offline --transport sample``).  ``--controller
+external`` leaves our controller out: the runner publishes the setpoint
+profile and waits for the user's node that subscribes ``measurement`` and
+``setpoint`` and publishes ``command`` in the scenario's namespace;
+``--controller-command`` starts that node itself.  Manual: ``doc/clock.md``.
 
 ``--record DIR`` (online) records the run into a rosbag2 MCAP bag that
 ``report DIR`` judges again; ``--plot FILE`` draws it.  With several
@@ -41,11 +52,12 @@ import signal
 import sys
 
 from dynsim_ros.cli.common import OneLineParser
-from dynsim_ros.loop import offline
+from dynsim_ros.loop import clocked, offline
 from dynsim_ros.loop.evaluation import evaluate, EvaluationError
 from dynsim_ros.loop.report import format_report, format_summary
 from dynsim_ros.loop.scenario import (
     FAULT_SCENARIO_NAMES, load_scenario, SCENARIO_NAMES, ScenarioError)
+from dynsim_ros.settings.clock import RTF_MAX, RTF_MIN
 from dynsim_ros.settings.params import ParameterError
 
 OK, SPEC_FAILED, CONFIG_ERROR, UNHEALTHY, INTERRUPTED = 0, 1, 2, 3, 130
@@ -80,6 +92,19 @@ def parser():
     p.add_argument('--plot', metavar='FILE',
                    help='draw the run into FILE (.png, .svg or .pdf; FILE_<scenario>.EXT '
                    'with several scenarios)')
+    p.add_argument('--clock', choices=clocked.CLOCKS, default='wall',
+                   help='time of an online run: wall = the system clock (default); paced = '
+                   'the clock node at --real-time-factor; lockstep = the clock node waits '
+                   'for every node (deterministic)')
+    p.add_argument('--real-time-factor', type=float, default=1.0, metavar='R',
+                   help='simulated seconds per wall second of --clock paced (default 1)')
+    p.add_argument('--controller', choices=clocked.CONTROLLERS, default='builtin',
+                   help="builtin = our controller node (default); external = the user's "
+                   'controller node, which the runner waits for')
+    p.add_argument('--controller-command', metavar="'CMD ...'",
+                   help="command that starts the user's controller node (implies "
+                   '--controller external); the runner adds the namespace, use_sim_time '
+                   'when clocked, and stops it with SIGINT')
     return p
 
 
@@ -146,7 +171,8 @@ def _run_one(name, args, several=False):
             try:
                 trace, health = online.run(
                     scenario, log=lambda text: print(f'[{name}] {text}', flush=True),
-                    writer=writer)
+                    writer=writer, clock=args.clock, real_time_factor=args.real_time_factor,
+                    controller=args.controller, controller_command=args.controller_command)
             except OnlineError as err:
                 print(f'loop: error: {name}: {err}', file=sys.stderr, flush=True)
                 return UNHEALTHY, 'error', '-'
@@ -192,6 +218,15 @@ def main(argv=None):
     args = p.parse_args(argv)
     if args.duration is not None and not args.duration > 0.0:
         p.error(f'--duration {args.duration!r}: a number of seconds > 0')
+    if not RTF_MIN <= args.real_time_factor <= RTF_MAX:
+        p.error(f'--real-time-factor {args.real_time_factor!r}: a number from {RTF_MIN:g} to '
+                f'{RTF_MAX:g}')
+    if args.offline and (args.clock != 'wall' or args.controller != 'builtin'
+                         or args.controller_command):
+        p.error('--offline runs our own nodes without ROS: it takes neither --clock nor '
+                '--controller external nor --controller-command')
+    if args.controller_command is not None and not args.controller_command.strip():
+        p.error('--controller-command is empty: give the command that starts the controller')
     names = _names(args, p)
     if args.record and args.offline:
         p.error('--record records an online run over ROS 2 topics; drop --offline')

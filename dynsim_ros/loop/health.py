@@ -53,6 +53,11 @@ class Health:
         Exit status of each node after SIGINT (None if it had to be killed).
     problems : list of str
         Everything that makes the run unhealthy.
+    clock : str
+        ``wall``, ``paced`` or ``lockstep``.
+    wall_time, sim_time : float or None
+        Wall seconds the run took from its start (the clock's first tick) to
+        the end of the judged window, and the simulated seconds in them.
 
     """
 
@@ -68,6 +73,16 @@ class Health:
     latency: dict = field(default_factory=dict)
     exit_codes: dict = field(default_factory=dict)
     problems: list = field(default_factory=list)
+    clock: str = 'wall'
+    wall_time: float = None
+    sim_time: float = None
+
+    @property
+    def real_time_factor(self):
+        """Return simulated seconds per wall second of the run, or None."""
+        if not self.wall_time or self.sim_time is None:
+            return None
+        return self.sim_time / self.wall_time
 
     @property
     def healthy(self):

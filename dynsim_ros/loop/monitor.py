@@ -15,12 +15,15 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from dynsim_ros.nodes.lockstep import DurableSubscription
 from dynsim_ros.runtime.diagnostics import CONTROLLER, PLANT, SENSOR, SIGNAL, status_name
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
@@ -113,22 +116,63 @@ class Monitor(LoopRecords, Node):
     (:class:`dynsim_ros.recording.recorder.Recorder`) the monitor takes its
     messages from the recorder's subscriptions, so a bag holds exactly the
     messages and reception times that the live report is computed from.
+
+    With ``sim_time`` the times are the monitor's simulated clock
+    (``/clock``, from 0).  With ``lockstep`` the value topics are durable
+    subscriptions of its own (:mod:`dynsim_ros.nodes.lockstep`), so no early
+    message is lost and the loop can give each one its instant by count;
+    :attr:`wall` keeps their wall arrivals and those of the ticks.
     """
 
-    def __init__(self, scenario, context, origin, recorder=None):
-        Node.__init__(self, 'loop_monitor', namespace=scenario.namespace, context=context)
-        LoopRecords.__init__(self, scenario, origin)
+    def __init__(self, scenario, context, origin, recorder=None, sim_time=False,
+                 lockstep=False):
+        Node.__init__(self, 'loop_monitor', namespace=scenario.namespace, context=context,
+                      parameter_overrides=[Parameter('use_sim_time', value=sim_time)])
+        LoopRecords.__init__(self, scenario, 0 if sim_time else origin)
+        self.sim_time = sim_time
+        #: Lockstep: wall arrivals [s, monotonic] of the ticks and messages, for the hops.
+        self.wall = {'clock': []}
+        self._durable = []
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
         types = {'std_msgs/msg/Float64': Float64, 'sensor_msgs/msg/JointState': JointState,
                  'diagnostic_msgs/msg/DiagnosticArray': DiagnosticArray}
         for topic, (type_name, callback) in self.handlers().items():
+            counted = lockstep and topic != '/diagnostics'
             if recorder is not None:
                 recorder.add(topic, type_name)
-                recorder.listen(topic, callback)
-            else:
+                if not counted:
+                    recorder.listen(topic, callback)
+            if counted:
+                key = topic.rsplit('/', 1)[1]
+                self.wall[key] = []
+                self._durable.append(DurableSubscription(
+                    self, types[type_name], topic,
+                    lambda msg, key=key, callback=callback: self._on_counted(key, msg,
+                                                                             callback)))
+            elif recorder is None:
                 self.create_subscription(types[type_name], topic, callback, qos)
+        if lockstep:
+            self._durable.append(DurableSubscription(
+                self, Clock, '/clock', lambda _msg: self.wall['clock'].append(time.monotonic())))
+
+    def _on_counted(self, key, msg, callback):
+        """Keep a lockstep message and its wall arrival."""
+        self.wall[key].append(time.monotonic())
+        callback(msg, None)
+
+    def _arrival(self, info):
+        """Return a message's arrival [s]: simulated time when clocked."""
+        if self.sim_time:
+            return self.get_clock().now().nanoseconds * 1e-9
+        return LoopRecords._arrival(self, info)
+
+    def now(self):
+        """Return the current time [s]: simulated time when clocked."""
+        if self.sim_time:
+            return self.get_clock().now().nanoseconds * 1e-9
+        return LoopRecords.now(self)
 
     def has(self, kind, topic, node_name):
         """Return whether the graph shows ``node_name`` of the scenario on ``topic``."""
@@ -139,8 +183,13 @@ class Monitor(LoopRecords, Node):
                    for i in infos)
 
 
-def lacking(monitor, scenario, launch):
-    """Return what a just-started node still lacks ('' when it is connected)."""
+def lacking(monitor, scenario, launch, clock_paused=False):
+    """
+    Return what a just-started node still lacks ('' when it is connected).
+
+    Under a paused clock nothing is published yet: only the graph counts,
+    the node's ``/clock`` subscription included.
+    """
     rec = monitor.records
     output = scenario.controlled_output
     checks = {
@@ -150,9 +199,13 @@ def lacking(monitor, scenario, launch):
         CONTROLLER: [('sub', 'measurement'), ('pub', 'command')],
         SIGNAL: [('pub', scenario.disturbance_input)],
     }[launch.role]
+    if clock_paused:
+        checks.append(('sub', '/clock'))
     for kind, topic in checks:
         if not monitor.has(kind, topic, launch.name):
             return f"its {'publisher' if kind == 'pub' else 'subscription'} on '{topic}'"
+    if clock_paused:
+        return ''
     first = {PLANT: ['state'], SENSOR: ['measurement'],
              CONTROLLER: ['command', 'setpoint'], SIGNAL: ['disturbance']}[launch.role]
     for key in first:
@@ -175,10 +228,16 @@ class MonitorThread:
         Also record every topic of the scenario's namespace, ``/diagnostics``
         and ``/clock`` into this bag, through a
         :class:`~dynsim_ros.recording.recorder.Recorder` that feeds the monitor.
+    sim_time, lockstep : bool
+        Record in simulated time; count every lockstep message (see :class:`Monitor`).
+    extra : callable, optional
+        ``extra(context)`` returns another node of the runner to spin with
+        the monitor (the external controller's setpoint source).
 
     """
 
-    def __init__(self, scenario, origin, writer=None):
+    def __init__(self, scenario, origin, writer=None, sim_time=False, lockstep=False,
+                 extra=None):
         self.context = Context()
         rclpy.init(args=[], context=self.context)
         self.recorder = None
@@ -186,9 +245,13 @@ class MonitorThread:
             from dynsim_ros.recording.recorder import Recorder
             self.recorder = Recorder(writer, ['/diagnostics'], scenario.namespace,
                                      context=self.context, name='loop_recorder')
-        self.monitor = Monitor(scenario, self.context, origin, self.recorder)
+        self.monitor = Monitor(scenario, self.context, origin, self.recorder, sim_time,
+                               lockstep)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.monitor)
+        self.extra = extra(self.context) if extra is not None else None
+        if self.extra is not None:
+            self.executor.add_node(self.extra)
         if self.recorder is not None:
             self.executor.add_node(self.recorder)
         self.thread = threading.Thread(target=self._spin, daemon=True)
@@ -209,5 +272,7 @@ class MonitorThread:
             self.thread.join(timeout=2.0)
             if self.recorder is not None:
                 self.recorder.destroy_node()
+            if self.extra is not None:
+                self.extra.destroy_node()
             self.monitor.destroy_node()
             rclpy.try_shutdown(context=self.context)

@@ -7,8 +7,11 @@ monitor (:mod:`dynsim_ros.loop.monitor`), waits for the step and the
 scenario's duration after it, stops the nodes with SIGINT and judges the
 records (:mod:`dynsim_ros.loop.health`); scheduled faults
 (:mod:`dynsim_ros.loop.fault_schedule`) are parameter sets on the running
-nodes at their times after the step.  What is measured and when a run
-is healthy: ``doc/loop.md``.
+nodes at their times after the step.  Under the ``clock`` node (``paced``,
+``lockstep``) the clock starts first, paused, and runs once every node is
+connected (:mod:`dynsim_ros.loop.clocked`); an external controller is
+waited for (:mod:`dynsim_ros.loop.external`).  What is measured and when a
+run is healthy: ``doc/loop.md``, ``doc/clock.md``.
 """
 
 import json
@@ -17,15 +20,19 @@ import shutil
 import tempfile
 import time
 
+from dynsim_ros.loop import clocked
+from dynsim_ros.loop.external import controller_argv, external_controllers, SetpointSource
 from dynsim_ros.loop.health import assess, input_fed
 from dynsim_ros.loop.monitor import lacking, MonitorThread
-from dynsim_ros.loop.processes import command_line, NodeProcess, OnlineError
+from dynsim_ros.loop.processes import command_line, executable, NodeProcess, OnlineError
+from dynsim_ros.loop.scenario import NodeLaunch
 from dynsim_ros.loop.traces import Series, Trace
 from dynsim_ros.models import MODELS
 from dynsim_ros.settings import plant as plant_settings
 import numpy as np
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
+from std_srvs.srv import SetBool
 
 #: Longest wait for one node to start and connect [s].
 START_TIMEOUT = 30.0
@@ -33,13 +40,26 @@ START_TIMEOUT = 30.0
 STEP_MARGIN = 20.0
 #: Diagnostic period assumed when the plant block does not set one [s].
 DIAGNOSTICS_PERIOD = plant_settings.DEFAULTS['diagnostics_period']
+#: Longest wait for an external controller to appear in the graph [s].
+EXTERNAL_TIMEOUT = 30.0
+#: Slowest lockstep rate the runner waits for (simulated s per wall s) before it gives up.
+LOCKSTEP_MIN_RATE = 0.05
+#: Wall time the graph settles after every node is connected, before a clock starts [s].
+SETTLE_TIME = 0.5
+#: The same with an external controller: its volatile subscriptions get no history, so
+#: they must have matched our publishers before the first tick (doc/clock.md) [s].
+EXTERNAL_SETTLE_TIME = 2.0
+#: Name of the user's controller process in the run's health and logs.
+USER_CONTROLLER = 'user controller'
 
 
 class _Run:
     """The state of one online run (processes and the monitor's thread)."""
 
-    def __init__(self, scenario, writer=None):
+    def __init__(self, scenario, writer=None, plan=None, log=None):
         self.scenario = scenario
+        self.plan = plan = plan or clocked.plan(scenario)
+        self.log = log or (lambda text: None)
         self.processes = []
         self.clients = {}
         self.writer = writer
@@ -48,8 +68,18 @@ class _Run:
         if writer is not None:
             from dynsim_ros.loop.replay import run_metadata, RUN_RECORD
             writer.add_metadata(RUN_RECORD, run_metadata(scenario, origin, self.logdir))
-        self.spinner = MonitorThread(scenario, origin, writer)
+        extra = ((lambda context: SetpointSource(scenario, context, plan))
+                 if plan.controller == 'external' else None)
+        self.spinner = MonitorThread(scenario, origin, writer, sim_time=plan.clocked,
+                                     lockstep=plan.clock == 'lockstep', extra=extra)
         self.monitor = self.spinner.monitor
+        self.extra_args = []
+        if plan.clocked:
+            path = self.logdir / 'clocked_nodes.yaml'
+            path.write_text(plan.params_yaml(scenario))
+            self.extra_args = ['--params-file', str(path)]
+        self.started_wall = None
+        self.pause_client = None
 
     def check_processes(self):
         """Raise OnlineError when a started node has exited."""
@@ -73,13 +103,13 @@ class _Run:
 
     def start(self, launch):
         """Start one node and wait until it is connected."""
-        argv = command_line(self.scenario, launch)
+        argv = command_line(self.scenario, launch) + self.extra_args
         self.processes.append(NodeProcess(launch, argv, self.logdir))
         missing = ['']
 
         def connected():
             """Return whether the node is in the graph and has been heard."""
-            missing[0] = lacking(self.monitor, self.scenario, launch)
+            missing[0] = lacking(self.monitor, self.scenario, launch, self.plan.clocked)
             return not missing[0]
         try:
             self.wait(connected, START_TIMEOUT, f'node {launch.name}')
@@ -89,6 +119,46 @@ class _Run:
                                   f'{START_TIMEOUT:g} s (still missing {missing[0]}); log: '
                                   f'{self.processes[-1].log_path}') from None
             raise
+
+    def start_clock(self):
+        """Start the clock node, paused, and wait for its services."""
+        path = self.logdir / 'clock.yaml'
+        path.write_text(self.plan.clock_yaml())
+        launch = NodeLaunch('clock', clocked.CLOCK_NODE, clocked.CLOCK_NODE)
+        self.processes.append(NodeProcess(
+            launch, [executable(clocked.CLOCK_NODE), '--ros-args', '--params-file', str(path)],
+            self.logdir))
+        self.pause_client = self.monitor.create_client(SetBool, f'/{clocked.CLOCK_NODE}/pause')
+        self.wait(self.pause_client.service_is_ready, START_TIMEOUT, 'the clock node')
+
+    def start_user_controller(self, command):
+        """Start the user's controller command in the scenario's namespace."""
+        argv = controller_argv(command, self.scenario, self.plan.clocked)
+        launch = NodeLaunch('controller', argv[0], USER_CONTROLLER)
+        self.processes.append(NodeProcess(launch, argv, self.logdir, log_name='user_controller'))
+
+    def wait_external(self, timeout):
+        """Wait for a node that subscribes measurement and setpoint and publishes command."""
+        ns = self.scenario.namespace
+        try:
+            self.wait(lambda: external_controllers(self.monitor, ns), timeout,
+                      'the external controller')
+        except OnlineError as err:
+            if 'timed out' not in str(err):
+                raise
+            raise OnlineError(
+                f'no external controller within {timeout:g} s: waited for a node that '
+                f'subscribes {ns}/measurement and {ns}/setpoint and publishes {ns}/command '
+                f'(start it with --ros-args -r __ns:={ns}'
+                + (' -p use_sim_time:=true' if self.plan.clocked else '') + ')') from None
+        self.log(f"external controller: {', '.join(external_controllers(self.monitor, ns))}")
+
+    def run_clock(self):
+        """Let the paused clock run (every node is connected)."""
+        time.sleep(EXTERNAL_SETTLE_TIME if self.plan.controller == 'external' else SETTLE_TIME)
+        future = self.pause_client.call_async(SetBool.Request(data=False))
+        self.wait(future.done, START_TIMEOUT, 'the clock to start')
+        self.started_wall = time.monotonic()
 
     def plant_received(self, input_name, before=None):
         """Return whether a plant diagnostics (arrived by ``before``) shows ``input_name`` fed."""
@@ -142,9 +212,10 @@ class _Run:
         return codes
 
 
-def run(scenario, log=None, writer=None):
+def run(scenario, log=None, writer=None, clock='wall', real_time_factor=1.0,
+        controller='builtin', controller_command=None, external_timeout=EXTERNAL_TIMEOUT):
     """
-    Run the scenario in real time; return ``(trace, health)``.
+    Run the scenario over ROS 2 topics; return ``(trace, health)``.
 
     Records the scenario's ``duration`` after the step (load the scenario
     with another ``duration`` to shorten or lengthen a run).
@@ -160,31 +231,59 @@ def run(scenario, log=None, writer=None):
         ``/clock`` into this bag, with the run's description
         (:mod:`dynsim_ros.loop.replay`); the monitor then reads the
         recording's subscriptions.  The bag is finished however the run ends.
+    clock : str
+        ``wall`` (the system clock), ``paced`` or ``lockstep`` (every node
+        with ``use_sim_time`` under the clock node; ``doc/clock.md``).
+    real_time_factor : float
+        The paced clock's rate.
+    controller : str
+        ``builtin`` (our controller node) or ``external``: the runner
+        publishes the setpoint profile and waits for the user's controller.
+    controller_command : str, optional
+        A command that starts the user's controller (implies ``external``);
+        the runner adds the namespace and ``use_sim_time`` and stops it with
+        SIGINT at the end.
+    external_timeout : float
+        Wall seconds to wait for the external controller to appear.
 
     Returns
     -------
     trace : dynsim_ros.loop.traces.Trace
-        The recorded signals.
+        The recorded signals (lockstep: at their producers' instants).
     health : dynsim_ros.loop.health.Health
-        The run's real-time health, exit codes and problems.
+        The run's health, exit codes, problems, wall and simulated time.
 
     Raises
     ------
     OnlineError
         When a node fails to start or exits early, does not connect, or the
         step is not observed; the message says which node and why.
+    ValueError
+        For an unknown clock or controller, or a command that cannot be split.
 
     """
     log = log or (lambda text: None)
+    if controller_command is not None:
+        controller = 'external'
+        controller_argv(controller_command, scenario, False)
+    plan = clocked.plan(scenario, clock, real_time_factor, controller)
     duration = scenario.duration
     step = scenario.step
     h = scenario.step_size
     period = diagnostics_period(scenario)
-    state = _Run(scenario, writer)
+    # Wall seconds per simulated second the runner is willing to wait.
+    slowness = {'wall': 1.0, 'paced': 1.0 / float(real_time_factor),
+                'lockstep': 1.0 / LOCKSTEP_MIN_RATE}[clock]
+    state = _Run(scenario, writer, plan, log)
     codes = {}
     try:
+        if plan.clocked:
+            log(f'starting the clock ({clock}, paused until every node is connected)')
+            state.start_clock()
         for launch in scenario.nodes():
-            if launch.role == 'signal':
+            if launch.role == 'controller' and plan.controller == 'external':
+                continue
+            if launch.role == 'signal' and not plan.clocked:
                 # The controller closes the loop before the disturbance clock starts.
                 state.wait(lambda: state.plant_received(scenario.command_input),
                            START_TIMEOUT, 'the plant to receive commands')
@@ -192,6 +291,16 @@ def run(scenario, log=None, writer=None):
             state.start(launch)
         for role in sorted({fault.node for fault in scenario.faults}):
             state.parameter_client(role)      # discovered before the step, not after
+        if controller_command is not None:
+            log(f'starting the controller: {controller_command}')
+            state.start_user_controller(controller_command)
+        if plan.controller == 'external':
+            state.wait_external(external_timeout)
+            state.spinner.extra.go()
+        if plan.clocked:
+            state.run_clock()
+        else:
+            state.started_wall = time.monotonic()
         source_started = state.monitor.now()
         if writer is not None:
             state.record_parameters()
@@ -203,7 +312,7 @@ def run(scenario, log=None, writer=None):
         def stepped():
             """Return whether a sample at the final value has arrived."""
             return any(abs(v - step.final) < abs(v - step.initial) for _, v in list(records))
-        state.wait(stepped, step.time + STEP_MARGIN, f'the {step.kind} step')
+        state.wait(stepped, step.time * slowness + STEP_MARGIN, f'the {step.kind} step')
         first = records[0][1]
         if abs(first - step.final) < abs(first - step.initial):
             raise OnlineError(
@@ -218,18 +327,27 @@ def run(scenario, log=None, writer=None):
         for when, fault, params in _fault_events(scenario, t_step):
             if when >= end:
                 break
-            state.wait(lambda: state.monitor.now() >= when, duration + 10.0,
+            state.wait(lambda: state.monitor.now() >= when, duration * slowness + 10.0,
                        f'the time of fault {fault.label}')
             state.set_parameters(fault.node, params)
             log(f'fault {fault.label}: set {params} at {state.monitor.now() - t_step:.3f} s '
                 'after the step')
-        state.wait(lambda: state.monitor.now() >= end, duration + 10.0, 'the end of the run')
+        state.wait(lambda: state.monitor.now() >= end, duration * slowness + 10.0,
+                   'the end of the run')
+        wall_end = time.monotonic()
         # One more plant diagnostics, so that its counters cover the whole window.
         state.wait(lambda: any(a > end for a, *_ in list(state.monitor.records['diagnostics'])),
                    3 * period + 2.0, "the plant's diagnostics after the run")
     finally:
         codes = state.stop()
-    trace, health = judge(scenario, state.monitor.records, t_step, codes, state.logdir)
+    trace, health = judge(scenario, state.monitor.records, t_step, codes, state.logdir, plan,
+                          state.monitor.wall)
+    health.wall_time = wall_end - state.started_wall
+    health.sim_time = end if plan.clocked else health.wall_time
+    if not health.healthy:
+        for proc in state.processes:
+            if proc.name == USER_CONTROLLER:
+                health.problems.insert(-1, 'user controller output:\n' + proc.output_tail())
     if health.healthy:
         shutil.rmtree(state.logdir, ignore_errors=True)
     return trace, health
@@ -240,7 +358,7 @@ def diagnostics_period(scenario):
     return float(scenario.plant_setting('diagnostics_period') or DIAGNOSTICS_PERIOD)
 
 
-def judge(scenario, records, t_step, codes, logdir=None):
+def judge(scenario, records, t_step, codes, logdir=None, plan=None, wall=None):
     """
     Return ``(trace, health)`` of a finished run from the monitor's records.
 
@@ -259,19 +377,30 @@ def judge(scenario, records, t_step, codes, logdir=None):
         Each node's exit status after SIGINT (None: not known).
     logdir : str, optional
         The node logs, named among the problems of an unhealthy run.
+    plan : dynsim_ros.loop.clocked.ClockPlan, optional
+        The run's clock (default: wall); lockstep signals get their
+        producers' instants and the step its instant.
+    wall : dict, optional
+        The monitor's wall arrivals (lockstep hops).
 
     """
+    plan = plan or clocked.plan(scenario)
     period = diagnostics_period(scenario)
     problems = []
     inputs = [scenario.command_input] + ([scenario.disturbance_input]
                                          if scenario.disturbance_input else [])
     for name in inputs:
-        if not input_fed(records['diagnostics'], name, before=t_step + period + 0.05):
+        # Under a clock the plant starts with the clock: its inputs come after.
+        if not plan.clocked and not input_fed(records['diagnostics'], name,
+                                              before=t_step + period + 0.05):
             problems.append(f"the plant's diagnostics did not show input '{name}' "
                             'received by the step (plus one diagnostics period)')
-    trace = _trace(scenario, records)
+    trace = _trace(scenario, records, plan, wall)
+    if plan.clock == 'lockstep':
+        t_step = trace.step_time(scenario.step)
     health = assess(records, trace, t_step, scenario.duration, scenario.publish_period,
                     scenario.sample_time('controller'), DIAGNOSTICS_PERIOD)
+    health.clock = plan.clock
     health.exit_codes = dict(codes or {})
     health.problems = problems + health.problems
     for name, status in (codes or {}).items():
@@ -294,24 +423,40 @@ def _fault_events(scenario, t_step):
     return sorted(events, key=lambda event: event[0])
 
 
-def _trace(scenario, records):
+def _trace(scenario, records, plan, wall=None):
     """Return the run's :class:`Trace` from the monitor's records."""
     model_states = _state_names(scenario)
+    lockstep = plan.clock == 'lockstep'
+    signals = {key: records[key] for key in ('setpoint', 'measurement', 'command',
+                                             'disturbance')}
+    if lockstep:
+        signals = {key: clocked.lockstep_series(records[key], plan.streams[key])
+                   if key in plan.streams else [] for key in signals}
     if scenario.controlled_output in model_states and records['state']:
         output = Series.of((s, v) for s, v, _ in records['state'])
         how = 'the plant output at its frame stamps (state messages)'
+    elif lockstep:
+        frames = clocked.Stream('output', round(scenario.publish_period * 1e9))
+        output = Series.of(clocked.lockstep_series(records['output'], frames))
+        how = 'the plant output at its frame instants (by count)'
     else:
         output = Series.of(records['output'])
         how = 'the plant output at its arrival'
-    note = ('online, real time over ROS 2 topics: ' + how + ', the other signals at their '
-            'arrival at the monitor')
+    if lockstep:
+        note = ('online, lockstep over ROS 2 topics: ' + how + ', the other signals at the '
+                'instants of their producers (by count)')
+    else:
+        note = (f"online, {'paced simulated' if plan.clocked else 'real'} time over ROS 2 "
+                'topics: ' + how + ', the other signals at their arrival at the monitor')
     extra = {'stamps': np.array([s for s, _, _ in records['state']]),
              'stamp_arrivals': np.array([a for _, _, a in records['state']]),
-             'diagnostics': records['diagnostics']}
-    return Trace(mode='online', output=output, setpoint=Series.of(records['setpoint']),
-                 measurement=Series.of(records['measurement']),
-                 command=Series.of(records['command']),
-                 disturbance=(Series.of(records['disturbance'])
+             'diagnostics': records['diagnostics'], 'clock': plan.clock}
+    if lockstep and wall:
+        extra['hops'] = clocked.hop_times(wall, plan, scenario)
+    return Trace(mode='online', output=output, setpoint=Series.of(signals['setpoint']),
+                 measurement=Series.of(signals['measurement']),
+                 command=Series.of(signals['command']),
+                 disturbance=(Series.of(signals['disturbance'])
                               if scenario.disturbance_input else None),
                  note=note, extra=extra)
 

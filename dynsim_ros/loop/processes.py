@@ -57,13 +57,15 @@ class NodeProcess:
         Its command line.
     logdir : pathlib.Path
         Where its log (stdout and stderr) goes.
+    log_name : str, optional
+        The log file's name without ``.log`` (default: the node name).
 
     """
 
-    def __init__(self, launch, argv, logdir):
+    def __init__(self, launch, argv, logdir, log_name=None):
         self.launch = launch
         self.argv = argv
-        self.log_path = pathlib.Path(logdir) / f'{launch.name}.log'
+        self.log_path = pathlib.Path(logdir) / f'{log_name or launch.name}.log'
         env = dict(os.environ, PYTHONUNBUFFERED='1')
         with open(self.log_path, 'wb') as log:
             self.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log,
@@ -78,6 +80,14 @@ class NodeProcess:
     def exited(self):
         """Return the exit status if the process has ended, else None."""
         return self.proc.poll()
+
+    def output_tail(self, lines=20):
+        """Return the last ``lines`` lines of the process's output."""
+        try:
+            text = self.log_path.read_text(errors='replace')
+        except OSError:
+            return '(no output)'
+        return '\n'.join(text.splitlines()[-lines:]) or '(no output)'
 
     def error_line(self):
         """Return the most telling line of the node's output (an ``error:`` line if any)."""

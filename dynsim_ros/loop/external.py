@@ -1,0 +1,108 @@
+"""
+The runner's side of an external controller: its setpoint, finding it, starting it.
+
+With ``--controller external`` the runner publishes the scenario's setpoint
+profile on ``setpoint`` itself (:class:`SetpointSource`, in the monitor's
+context) and waits for a node that subscribes ``measurement`` and
+``setpoint`` and publishes ``command`` in the scenario's namespace
+(:func:`external_controllers`).  ``--controller-command`` starts the
+user's command with :func:`controller_argv`.
+"""
+
+import shlex
+
+from dynsim_ros.nodes.lockstep import Follower, publisher
+from dynsim_ros.runtime.clock import to_ns
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import Float64
+
+#: Node names of the runner itself, never taken for the user's controller.
+RUNNER_NODES = ('loop_monitor', 'loop_setpoint')
+
+
+class SetpointSource(Node):
+    """
+    Publish the scenario's setpoint profile on ``setpoint`` every controller period.
+
+    Parameters
+    ----------
+    scenario : dynsim_ros.loop.scenario.Scenario
+        The scenario (its controller's ``setpoint_profile`` and sample time).
+    context : rclpy.context.Context
+        The runner's context.
+    plan : dynsim_ros.loop.clocked.ClockPlan
+        The clock: wall and paced publish from a timer on the node clock
+        (simulated time when paced), lockstep at every controller instant
+        once the external controller's command of that instant was seen.
+
+    """
+
+    def __init__(self, scenario, context, plan):
+        overrides = [Parameter('use_sim_time', value=plan.clocked)]
+        super().__init__('loop_setpoint', namespace=scenario.namespace, context=context,
+                         parameter_overrides=overrides)
+        self._signal = scenario.setpoint_signal
+        self._pub = publisher(self, Float64, 'setpoint', 10, plan.clock == 'lockstep')
+        period = scenario.sample_time('controller')
+        self._start = None
+        if plan.clock == 'lockstep':
+            Follower(self, {'lockstep_after': plan.external_after}, to_ns(period),
+                     lambda elapsed: True, self._publish_at)
+        else:
+            self.create_timer(period, self._tick)
+
+    def _tick(self):
+        """Timer: publish the profile at the time since the first tick."""
+        now = self.get_clock().now().nanoseconds
+        if self._start is None:
+            self._start = now
+        self._publish_at(now - self._start)
+
+    def _publish_at(self, elapsed):
+        """Publish the profile's value at ``elapsed`` [ns since the start]."""
+        self._pub.publish(Float64(data=float(self._signal(elapsed * 1e-9))))
+
+
+def external_controllers(node, namespace):
+    """
+    Return the nodes that could be the user's controller in ``namespace``.
+
+    A candidate subscribes ``<namespace>/measurement`` and
+    ``<namespace>/setpoint`` and publishes ``<namespace>/command``; the
+    runner's own nodes are not candidates.  Names are fully qualified.
+    """
+    def names(infos):
+        # Endpoints are known before their node's name is: those wait for the name.
+        return {(i.node_namespace.rstrip('/') + '/' + i.node_name) for i in infos
+                if i.node_name not in RUNNER_NODES and not i.node_name.startswith('_NODE_')}
+    base = namespace.rstrip('/')
+    return sorted(names(node.get_subscriptions_info_by_topic(f'{base}/measurement'))
+                  & names(node.get_subscriptions_info_by_topic(f'{base}/setpoint'))
+                  & names(node.get_publishers_info_by_topic(f'{base}/command')))
+
+
+def controller_argv(command, scenario, clocked):
+    """
+    Return the argv of the user's controller command in the scenario's namespace.
+
+    ``command`` is split as a shell would (no shell runs); the namespace and,
+    when clocked, ``use_sim_time`` are added as ROS arguments.
+
+    Raises
+    ------
+    ValueError
+        For a command that is empty or cannot be split.
+
+    """
+    try:
+        argv = shlex.split(command)
+    except ValueError as err:
+        raise ValueError(f'--controller-command {command!r} cannot be split: {err}') from None
+    if not argv:
+        raise ValueError('--controller-command is empty: give the command that starts the '
+                         'controller node')
+    argv += ['--ros-args', '-r', f'__ns:={scenario.namespace}']
+    if clocked:
+        argv += ['-p', 'use_sim_time:=true']
+    return argv

@@ -1,0 +1,106 @@
+"""``loop`` under the clock node: lockstep determinism, paced runs, external controllers."""
+
+import pathlib
+import subprocess
+import sys
+
+from conftest import installed
+from dynsim_ros.loop import offline, online
+from dynsim_ros.loop.evaluation import evaluate
+from dynsim_ros.loop.scenario import load_scenario
+import numpy as np
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+HERE = pathlib.Path(__file__).resolve().parent
+SIGNALS = ('output', 'setpoint', 'measurement', 'command')
+
+
+def judged(trace, scenario):
+    """Return each judged signal of a trace up to the end of the window, as (t, v) arrays."""
+    end = trace.step_time(scenario.step) + scenario.duration + 1e-9
+    return {name: getattr(trace, name).between(-1.0, end) for name in SIGNALS}
+
+
+def busy_core():
+    """Start a process that keeps one core busy."""
+    return subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+
+
+def test_lockstep_is_bit_identical_under_load_and_equals_offline_sample():
+    scenario = load_scenario('aircraft_pitch', duration=0.5)
+    first, health = online.run(scenario, clock='lockstep')
+    assert health.healthy, health.problems
+    hog = busy_core()
+    try:
+        second, health2 = online.run(scenario, clock='lockstep')
+    finally:
+        hog.kill()
+        hog.wait()
+    assert health2.healthy, health2.problems
+    reference = offline.run(scenario, transport='sample')
+    a, b, ref = (judged(t, scenario) for t in (first, second, reference))
+    for name in SIGNALS:
+        assert np.array_equal(a[name].t, b[name].t) and np.array_equal(a[name].v, b[name].v), \
+            f'{name}: two lockstep runs differ'
+        assert a[name].t.size == ref[name].t.size > 20, name
+        assert np.max(np.abs(a[name].t - ref[name].t)) <= 1e-9, name
+        assert np.max(np.abs(a[name].v - ref[name].v)) <= 1e-9, name
+    # The step happens in the window: the command moves.
+    assert np.ptp(a['command'].v) > 0.05
+    metrics = [{k: repr(v) for k, v in evaluate(scenario, t).metrics.items()}
+               for t in (first, second)]
+    assert metrics[0] == metrics[1]
+    assert health.clock == 'lockstep' and health.sim_time > 5.5 and health.wall_time > 0
+
+
+def run_loop(*args, timeout=240):
+    """Run the installed ``loop``; return ``(status, output)``."""
+    proc = subprocess.run([installed('loop'), *args], capture_output=True, text=True,
+                          timeout=timeout)
+    return proc.returncode, proc.stdout + proc.stderr
+
+
+def test_paced_run_reports_wall_time_and_achieved_rate():
+    status, out = run_loop('aircraft_pitch', '--clock', 'paced', '--real-time-factor', '2',
+                           '--duration', '1')
+    assert status in (0, 1), out
+    line = next(ln for ln in out.splitlines() if ln.strip().startswith('clock '))
+    words = line.split()
+    assert words[1] == 'paced:'
+    achieved = float(words[-1])
+    # The run spans connecting and starting too; a bound that holds on a loaded machine.
+    assert 1.2 < achieved < 2.1, line
+    assert 'run HEALTHY' in out
+
+
+def test_external_controller_command_in_lockstep():
+    status, out = run_loop('aircraft_pitch', '--clock', 'lockstep', '--duration', '2',
+                           '--controller-command',
+                           f'{sys.executable} {HERE / "external_pid.py"}')
+    assert status in (0, 1), out
+    assert 'external controller: /aircraft_pitch/user_pid' in out
+    assert 'run HEALTHY' in out
+    assert 'PASS  overshoot < 10 %' in out
+
+
+def test_external_controller_that_never_comes_is_one_clear_error():
+    scenario = load_scenario('aircraft_pitch', duration=0.5)
+    with pytest.raises(online.OnlineError) as err:
+        online.run(scenario, controller='external', clock='lockstep', external_timeout=2.0)
+    assert str(err.value).startswith(
+        'no external controller within 2 s: waited for a node that subscribes '
+        '/aircraft_pitch/measurement and /aircraft_pitch/setpoint and publishes '
+        '/aircraft_pitch/command')
+
+
+@pytest.mark.parametrize('args, text', [
+    (['--offline', '--clock', 'lockstep'], 'it takes neither --clock'),
+    (['--clock', 'paced', '--real-time-factor', '0'], '--real-time-factor 0.0: a number'),
+    (['--controller-command', ' '], '--controller-command is empty'),
+    (['--clock', 'fast'], "argument --clock: invalid choice: 'fast'"),
+])
+def test_usage_errors_exit_2(args, text):
+    status, out = run_loop('aircraft_pitch', *args, timeout=30)
+    assert status == 2 and text in out, out
