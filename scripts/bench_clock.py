@@ -1,0 +1,91 @@
+#!/usr/bin/env python3
+"""
+Benchmark the clock: lockstep throughput of a loop, and paced accuracy.
+
+Prints (measured, not asserted):
+
+- lockstep: the aircraft-pitch loop (plant 100 Hz, sensor and controller
+  50 Hz, four processes) under ``--clock lockstep``: simulated seconds per
+  wall second, and the mean wall time per tick split into its hops as the
+  runner's monitor sees them (tick -> plant frame -> measurement ->
+  command -> next tick);
+- paced: the achieved real-time factor of the clock node at 0.5, 2 and 10,
+  from the arrival of its ticks at a listener over a few wall seconds.
+
+Run after ``source scripts/env.sh`` with a ``ROS_DOMAIN_ID`` of your own:
+``python3 scripts/bench_clock.py [--duration SECONDS] [--paced-seconds S]``.
+"""
+
+import argparse
+import signal
+import subprocess
+import time
+
+import numpy as np
+
+
+def lockstep(duration):
+    """Run the aircraft-pitch loop in lockstep; print its throughput and hops."""
+    from dynsim_ros.loop import online
+    from dynsim_ros.loop.scenario import load_scenario
+    scenario = load_scenario('aircraft_pitch', duration=duration)
+    trace, health = online.run(scenario, clock='lockstep')
+    print(f'lockstep aircraft_pitch: {health.sim_time:.2f} simulated s in '
+          f'{health.wall_time:.2f} wall s = {health.sim_time / health.wall_time:.2f} x real '
+          f"time ({'healthy' if health.healthy else 'NOT healthy: ' + '; '.join(health.problems)})")
+    hops = trace.extra.get('hops')
+    if hops:
+        print('  mean wall time per hop [ms]: ' + ', '.join(
+            f'{name} {1e3 * value:.3f}' for name, value in hops.items()))
+
+
+def paced(rate, seconds):
+    """Run the clock at ``rate`` for ``seconds``; return the achieved rate."""
+    import rclpy
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+    from dynsim_ros.loop.processes import executable
+    proc = subprocess.Popen([executable('clock'), '--ros-args', '-p',
+                             f'real_time_factor:={rate}'],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = Node('bench_clock_listener', context=context)
+    ticks = []
+    node.create_subscription(
+        Clock, '/clock', lambda m: ticks.append(
+            (time.monotonic(), m.clock.sec + m.clock.nanosec * 1e-9)), 1000)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        while len(ticks) < 10:
+            executor.spin_once(timeout_sec=0.05)
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.01)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(10)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    wall, sim = np.array(ticks[5:]).T
+    return (sim[-1] - sim[0]) / (wall[-1] - wall[0])
+
+
+def main():
+    """Run both benchmarks."""
+    p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    p.add_argument('--duration', type=float, default=5.0,
+                   help='judged seconds after the step of the lockstep loop (default 5)')
+    p.add_argument('--paced-seconds', type=float, default=5.0,
+                   help='wall seconds per paced rate (default 5)')
+    args = p.parse_args()
+    lockstep(args.duration)
+    for rate in (0.5, 2.0, 10.0):
+        achieved = paced(rate, args.paced_seconds)
+        print(f'paced real_time_factor {rate:g}: achieved {achieved:.4f} '
+              f'({100 * (achieved / rate - 1):+.2f} %)')
+
+
+if __name__ == '__main__':
+    main()
