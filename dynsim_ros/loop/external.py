@@ -46,14 +46,22 @@ class SetpointSource(Node):
         self._pub = publisher(self, Float64, 'setpoint', 10, plan.clock == 'lockstep')
         period = scenario.sample_time('controller')
         self._start = None
+        #: Whether the profile runs (wall and paced: :meth:`go`, once the loop is connected).
+        self.running = False
         if plan.clock == 'lockstep':
             Follower(self, {'lockstep_after': plan.external_after}, to_ns(period),
                      lambda elapsed: True, self._publish_at)
         else:
             self.create_timer(period, self._tick)
 
+    def go(self):
+        """Start the profile at the next timer tick (the loop is connected)."""
+        self.running = True
+
     def _tick(self):
-        """Timer: publish the profile at the time since the first tick."""
+        """Timer: publish the profile at the time since the first tick after :meth:`go`."""
+        if not self.running:
+            return
         now = self.get_clock().now().nanoseconds
         if self._start is None:
             self._start = now
