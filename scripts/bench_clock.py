@@ -10,7 +10,8 @@ Prints (measured, not asserted):
   runner's monitor sees them (tick -> plant frame -> measurement ->
   command -> next tick);
 - paced: the achieved real-time factor of the clock node at 0.5, 2 and 10,
-  from the arrival of its ticks at a listener over a few wall seconds.
+  from the publication times (source timestamps) of its ticks over a few
+  wall seconds.
 
 Run after ``source scripts/env.sh`` with a ``ROS_DOMAIN_ID`` of your own:
 ``python3 scripts/bench_clock.py [--duration SECONDS] [--paced-seconds S]``.
@@ -52,9 +53,10 @@ def paced(rate, seconds):
     rclpy.init(context=context)
     node = Node('bench_clock_listener', context=context)
     ticks = []
+    # Each tick at its source timestamp: when the clock published it (no listener lag).
     node.create_subscription(
-        Clock, '/clock', lambda m: ticks.append(
-            (time.monotonic(), m.clock.sec + m.clock.nanosec * 1e-9)), 1000)
+        Clock, '/clock', lambda m, info: ticks.append(
+            (info['source_timestamp'] * 1e-9, m.clock.sec + m.clock.nanosec * 1e-9)), 1000)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
     try:
