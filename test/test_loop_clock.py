@@ -104,3 +104,17 @@ def test_external_controller_that_never_comes_is_one_clear_error():
 def test_usage_errors_exit_2(args, text):
     status, out = run_loop('aircraft_pitch', *args, timeout=30)
     assert status == 2 and text in out, out
+
+
+def test_external_controller_in_lockstep_gives_the_same_numbers_every_run():
+    scenario = load_scenario('aircraft_pitch', duration=1.0)
+    command = f'{sys.executable} {HERE / "external_pid.py"}'
+    runs = [online.run(scenario, clock='lockstep', controller_command=command)
+            for _ in range(2)]
+    for _, health in runs:
+        assert health.healthy, health.problems
+    a, b = (judged(trace, scenario) for trace, _ in runs)
+    for name in SIGNALS:
+        assert a[name].t.size > 20, name
+        assert np.array_equal(a[name].t, b[name].t) and np.array_equal(a[name].v, b[name].v), \
+            f'{name}: two lockstep runs with the external controller differ'
