@@ -115,10 +115,12 @@ def health_lines(health):
     d, k = health.plant, PlantKeys
     w, b = health.window, health.before_step
     na = NOT_AVAILABLE
+    # Under the clock node (paced, lockstep): the wall time the run took, and its rate.
     lines = [
         f'  clock                   {health.clock}: {_fixed(health.sim_time)} simulated s in '
         f'{_fixed(health.wall_time)} wall s, real-time factor achieved '
-        f'{_fixed(health.real_time_factor)}',
+        f'{_fixed(health.real_time_factor)}'] if health.clock != 'wall' else []
+    lines += [
         f'  plant frames            {d.get(k.FRAMES_RUN, na)} run; after the step: '
         f'{w.get(k.LATE_CALLBACKS, na)} late wake-ups (> half a frame), '
         f'{w.get(k.CATCH_UP_FRAMES, na)} caught up, {w.get(k.SLIPS, na)} slips '
