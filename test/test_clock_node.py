@@ -151,8 +151,16 @@ def test_step_gives_exact_plant_frames_and_a_paused_clock_nothing(observer):
         paused = observer.call(SetBool, '/clock/pause', SetBool.Request(data=True))
         # The first step starts the plant: it anchors at the first tick it reads (its
         # /clock subscription keeps the latest tick only, so a burst may be one reading).
+        # A plant whose /clock subscription matched late misses a step: step again then.
+        observer.spin_until(lambda: observer.node.count_subscribers('/clock') >= 2, 20.0,
+                            "the plant's /clock subscription")
         answer = observer.call(Trigger, '/clock/step', Trigger.Request())
-        observer.spin_until(lambda: observer.states, 10.0, 'the first frame')
+        for _ in range(5):
+            observer.spin_for(1.0)
+            if observer.states:
+                break
+            observer.call(Trigger, '/clock/step', Trigger.Request())
+        assert observer.states, 'the plant never ran under the stepped clock'
         observer.spin_for(0.5)
         counts = [len(observer.states)]
         for _ in range(2):
@@ -170,12 +178,14 @@ def test_step_gives_exact_plant_frames_and_a_paused_clock_nothing(observer):
     assert answer.success and answer.message == 'stepped 7 tick(s): 1 s to 1.06 s'
     assert counts[1] - counts[0] == 7 and counts[2] - counts[1] == 7, \
         'a step of 7 ticks: exactly 7 plant frames, and none while paused'
-    assert observer.states[-14:] == [1_070 * MS + k * 10 * MS for k in range(14)]
     assert diag is not None
     _, _, values = diag
     assert values['input_stale.inflow'] == 'false', 'paused time does not age the input'
     assert values['mode'] == 'running'
-    assert [t for _, t in observer.ticks] == [1_000 * MS + k * 10 * MS for k in range(21)]
+    ticks = [t for _, t in observer.ticks]
+    assert ticks == [1_000 * MS + k * 10 * MS for k in range(len(ticks))]
+    assert len(ticks) % 7 == 0 and len(ticks) >= 21
+    assert observer.states[-14:] == ticks[-14:], 'the last two steps: a frame per tick'
 
 
 def test_plant_started_after_the_clock_survives_a_clock_restarted_from_zero(observer):
