@@ -76,7 +76,7 @@ def test_table_cuts_the_passive_peak_at_least_threefold(transport):
     factor = _passive_peak() / np.max(np.abs(y))
     assert factor >= 3.0
     ev = evaluate(sc, trace, offline.passive_peak(sc)[0])
-    assert ev.metrics['reduction'] == pytest.approx(factor, rel=2e-3)
+    assert ev.metrics['peak_reduction'] == pytest.approx(factor, rel=2e-3)
     assert ev.passed
 
 

@@ -130,8 +130,9 @@ def test_table_online_cuts_the_peak_as_offline():
     trace, health = _run(scenario)
     _assert_healthy(health, scenario)
     metrics = evaluate(scenario, trace, passive).metrics
-    assert metrics['reduction'] >= 3.0
-    _assert_within('reduction', metrics['reduction'], _envelope(scenario, passive), 0.3)
+    assert metrics['peak_reduction'] >= 3.0
+    _assert_within('peak_reduction', metrics['peak_reduction'],
+                   _envelope(scenario, passive), 0.3)
 
 
 def test_console_script_runs_a_scenario_in_real_time():

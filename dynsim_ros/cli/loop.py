@@ -7,12 +7,13 @@ Usage::
          [--offline [--transport sample|none]] [--strict] [--record DIR] [--plot FILE]
          [--clock wall|paced|lockstep [--real-time-factor R]]
          [--controller builtin|external] [--controller-command 'CMD ...']
+         [--csv FILE] [--json FILE]
 
-``SCENARIO`` is ``tank``, ``table``, ``aircraft_pitch`` or ``all`` (every
-one, in that order).  Without ``--offline`` each scenario runs in real time:
-its plant, sensor and controller (and signal) nodes are started as
-processes in the namespace ``/<scenario>`` and recorded over their topics
-(:mod:`dynsim_ros.loop.online`).  With ``--offline`` the same loop runs
+``SCENARIO`` is a shipped scenario's name, ``all`` (every one, in order) or
+the path of a scenario file (``doc/scenario.md``).  Without ``--offline``
+each scenario runs in real time: its plant, sensor and controller (and
+signal) nodes are started as processes in the namespace ``/<scenario>`` and
+recorded over their topics (:mod:`dynsim_ros.loop.online`).  With ``--offline`` the same loop runs
 without ROS, as fast as it can (:mod:`dynsim_ros.loop.offline`).  Manual:
 ``doc/loop.md``.
 
@@ -33,7 +34,9 @@ profile and waits for the user's node that subscribes ``measurement`` and
 ``--record DIR`` (online) records the run into a rosbag2 MCAP bag that
 ``report DIR`` judges again; ``--plot FILE`` draws it.  With several
 scenarios: ``DIR/<scenario>`` and ``FILE_<scenario>.EXT``.  Manual:
-``doc/recording.md``.
+``doc/recording.md``.  ``--csv FILE`` writes the judged signals, ``--json
+FILE`` the result for machines (``FILE_<scenario>.EXT`` for the CSV of
+several scenarios; formats in ``doc/scenario.md``).
 
 Exit status
     0  every run healthy (requirements are printed PASS/FAIL; a FAIL alone
@@ -50,13 +53,14 @@ Exit status
 import pathlib
 import signal
 import sys
+import time
 
 from dynsim_ros.cli.common import OneLineParser
-from dynsim_ros.loop import clocked, offline
+from dynsim_ros.loop import clocked, offline, results
 from dynsim_ros.loop.evaluation import evaluate, EvaluationError
 from dynsim_ros.loop.report import format_report, format_summary
 from dynsim_ros.loop.scenario import (
-    FAULT_SCENARIO_NAMES, load_scenario, SCENARIO_NAMES, ScenarioError)
+    FAULT_SCENARIO_NAMES, is_scenario_file, load, scenario_name, SCENARIO_NAMES, ScenarioError)
 from dynsim_ros.settings.clock import RTF_MAX, RTF_MIN
 from dynsim_ros.settings.params import ParameterError
 
@@ -72,8 +76,8 @@ def parser():
         epilog='exit status: 0 healthy, 1 requirement failed (--strict), 2 usage or '
         'configuration error, 3 run not healthy')
     p.add_argument('scenarios', nargs='+', metavar='SCENARIO',
-                   help=f"{', '.join(SCENARIO_NAMES + FAULT_SCENARIO_NAMES)} or all "
-                   f"(all = {', '.join(SCENARIO_NAMES)})")
+                   help=f"{', '.join(SCENARIO_NAMES + FAULT_SCENARIO_NAMES)}, all "
+                   f"(all = {', '.join(SCENARIO_NAMES)}), or the path of a scenario file (.yaml)")
     p.add_argument('--duration', type=float, metavar='SECONDS',
                    help='seconds judged after the step (default: the scenario file)')
     p.add_argument('--params-file', action='append', default=[], metavar='FILE',
@@ -105,6 +109,11 @@ def parser():
                    help="command that starts the user's controller node (implies "
                    '--controller external); the runner adds the namespace, use_sim_time '
                    'when clocked, and stops it with SIGINT')
+    p.add_argument('--csv', metavar='FILE',
+                   help='write the judged signals, one row per plant frame '
+                   '(FILE_<scenario>.EXT with several scenarios)')
+    p.add_argument('--json', metavar='FILE',
+                   help='write metrics, requirements, health and problems of every run')
     return p
 
 
@@ -113,11 +122,17 @@ def _names(args, p):
     names = []
     for name in args.scenarios:
         names += list(SCENARIO_NAMES) if name == 'all' else [name]
-    unknown = [n for n in names if n not in SCENARIO_NAMES + FAULT_SCENARIO_NAMES]
+    known = SCENARIO_NAMES + FAULT_SCENARIO_NAMES
+    unknown = [n for n in names if n not in known and not is_scenario_file(n)]
     if unknown:
-        p.error(f"unknown scenario '{unknown[0]}'; scenarios: "
-                f"{', '.join(SCENARIO_NAMES + FAULT_SCENARIO_NAMES)}, all")
+        p.error(f"unknown scenario '{unknown[0]}'; scenarios: {', '.join(known)}, all, or the "
+                'path of a scenario file (.yaml)')
     return list(dict.fromkeys(names))
+
+
+def _label(name):
+    """Return the scenario name of a ``loop`` argument (a file's from its file name)."""
+    return scenario_name(name) if is_scenario_file(name) else name
 
 
 def _print(lines):
@@ -143,19 +158,27 @@ def plot(path, scenario, trace, evaluation, health=None):
     plot_run(path, scenario, trace, evaluation, health, passive)
 
 
+def _fail(name, status, message):
+    """Print an error line; return the ``_run_one`` answer of a run that ended in it."""
+    print(f'loop: error: {name}: {message}', file=sys.stderr, flush=True)
+    return status, 'error', '-', results.error_record(_label(name), message, status=status)
+
+
 def _run_one(name, args, several=False):
-    """Run and report one scenario; return ``(status, health word, spec word)``."""
+    """Run and report one scenario; return ``(status, health word, spec word, record)``."""
     try:
-        scenario = load_scenario(name, args.params_file, args.duration)
+        scenario = load(name, args.params_file, args.duration)
         setup = offline.check(scenario)
         passive = None
         if scenario.disturbance_input:
             passive = offline.passive_peak(scenario)[0]
     except (ScenarioError, ParameterError, ValueError) as err:
-        print(f'loop: error: {name}: {err}', file=sys.stderr, flush=True)
-        return CONFIG_ERROR, 'error', '-'
+        return _fail(name, CONFIG_ERROR, str(err))
     health = None
-    record = _per_scenario(args.record, name, several)
+    label = scenario.name
+    record = _per_scenario(args.record, label, several)
+    csv_path = _per_scenario(args.csv, label, several)
+    started = time.monotonic()
     try:
         if args.offline:
             trace = offline.run(scenario, transport=args.transport)
@@ -166,45 +189,51 @@ def _run_one(name, args, several=False):
             try:
                 writer = BagWriter(record) if record else None
             except BagError as err:
-                print(f'loop: error: {name}: --record: {err}', file=sys.stderr, flush=True)
-                return CONFIG_ERROR, 'error', '-'
+                return _fail(name, CONFIG_ERROR, f'--record: {err}')
             try:
                 trace, health = online.run(
-                    scenario, log=lambda text: print(f'[{name}] {text}', flush=True),
+                    scenario, log=lambda text: print(f'[{label}] {text}', flush=True),
                     writer=writer, clock=args.clock, real_time_factor=args.real_time_factor,
                     controller=args.controller, controller_command=args.controller_command)
             except OnlineError as err:
-                print(f'loop: error: {name}: {err}', file=sys.stderr, flush=True)
-                return UNHEALTHY, 'error', '-'
+                return _fail(name, UNHEALTHY, str(err))
             finally:
                 if writer is not None:
-                    print(f'[{name}] recorded {sum(writer.counts().values())} messages on '
+                    print(f'[{label}] recorded {sum(writer.counts().values())} messages on '
                           f'{len(writer.counts())} topics into {writer.directory}', flush=True)
+        wall_time = time.monotonic() - started
         evaluation = evaluate(scenario, trace, passive)
     except EvaluationError as err:
-        print(f'loop: error: {name}: the run cannot be judged: {err}', file=sys.stderr,
-              flush=True)
-        return UNHEALTHY, 'error', '-'
+        return _fail(name, UNHEALTHY, f'the run cannot be judged: {err}')
     except ValueError as err:
-        print(f'loop: error: {name}: {err}', file=sys.stderr, flush=True)
-        return CONFIG_ERROR, 'error', '-'
+        return _fail(name, CONFIG_ERROR, str(err))
     _print(format_report(scenario, trace, evaluation, health, setup))
     if args.plot:
         from dynsim_ros.loop.plots import PlotError
-        path = _per_scenario(args.plot, name, several)
+        path = _per_scenario(args.plot, label, several)
         try:
             plot(path, scenario, trace, evaluation, health)
         except PlotError as err:
-            print(f'loop: error: {name}: {err}', file=sys.stderr, flush=True)
-            return CONFIG_ERROR, 'error', '-'
-        print(f'[{name}] plot written to {path}', flush=True)
+            return _fail(name, CONFIG_ERROR, str(err))
+        print(f'[{label}] plot written to {path}', flush=True)
+    if csv_path:
+        results.write_csv(csv_path, results.trace_table(scenario, trace))
     spec = 'PASS' if evaluation.passed else 'FAIL'
     if health is not None and not health.healthy:
-        return UNHEALTHY, 'not healthy', spec
-    word = 'healthy' if health is not None else 'offline'
-    if not evaluation.passed and args.strict:
-        return SPEC_FAILED, word, spec
-    return OK, word, spec
+        status, word = UNHEALTHY, 'not healthy'
+    else:
+        word = 'healthy' if health is not None else 'offline'
+        status = SPEC_FAILED if not evaluation.passed and args.strict else OK
+    run = results.run_record(scenario, trace, evaluation, health, status=status,
+                             wall_time=wall_time, csv=csv_path)
+    return status, word, spec, run
+
+
+def _writable(path, option, p):
+    """Exit 2 unless ``path``'s directory exists (before any run, not after)."""
+    if path is not None and not pathlib.Path(path).resolve().parent.is_dir():
+        p.error(f"{option} {path!r}: the directory '{pathlib.Path(path).parent}' does not "
+                'exist')
 
 
 def _terminate(signum, frame):
@@ -228,6 +257,8 @@ def main(argv=None):
     if args.controller_command is not None and not args.controller_command.strip():
         p.error('--controller-command is empty: give the command that starts the controller')
     names = _names(args, p)
+    _writable(args.csv, '--csv', p)
+    _writable(args.json, '--json', p)
     if args.record and args.offline:
         p.error('--record records an online run over ROS 2 topics; drop --offline')
     if args.plot:
@@ -241,22 +272,25 @@ def main(argv=None):
         from dynsim_ros.recording.bag import BagError, check_new_directory
         try:
             for name in names:
-                check_new_directory(_per_scenario(args.record, name, several))
+                check_new_directory(_per_scenario(args.record, _label(name), several))
         except BagError as err:
             p.error(f'--record: {err}')
-    status, rows = OK, []
+    status, rows, runs = OK, [], []
     # SIGTERM ends a run as Ctrl-C does: the nodes are stopped and a recording finished.
     signal.signal(signal.SIGTERM, _terminate)
     try:
         for name in names:
-            code, health, spec = _run_one(name, args, several)
+            code, health, spec, run = _run_one(name, args, several)
             status = max(status, code)
             rows.append((name, health, spec))
+            runs.append(run)
     except KeyboardInterrupt:
         print('loop: interrupted', file=sys.stderr)
         return INTERRUPTED
     if len(names) > 1:
         _print(format_summary(rows))
+    if args.json:
+        results.write_json(args.json, runs, status)
     return status
 
 

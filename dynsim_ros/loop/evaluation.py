@@ -70,7 +70,7 @@ class Evaluation:
         When the step happened, on the trace's time axis [s].
     metrics : dict
         ``step_info`` keys (setpoint scenario) or ``peak``, ``peak_time``,
-        ``passive_peak``, ``reduction`` (disturbance scenario); plus
+        ``passive_peak``, ``peak_reduction`` (disturbance scenario); plus
         ``peak_command``, ``command_min``, ``command_max``.
     verdicts : list of Verdict
         One per requirement of the scenario.
@@ -110,7 +110,7 @@ def verdicts(spec, metrics):
         ('settling_time_max', 'settling_time', 'settling time < {:g} s', True, 's'),
         ('steady_state_error_max', 'steady_state_error', 'steady-state error < {:g} %', True,
          '%'),
-        ('peak_reduction_min', 'reduction', 'peak reduction >= {:g}x', False, 'x'),
+        ('peak_reduction_min', 'peak_reduction', 'peak reduction >= {:g}x', False, 'x'),
     ]
     out = []
     for key, metric, text, upper, unit in rules:
@@ -175,7 +175,7 @@ def evaluate(scenario, trace, passive_peak=None):
         metrics.update(peak=peak, peak_time=when)
         if passive_peak is not None:
             metrics['passive_peak'] = float(passive_peak)
-            metrics['reduction'] = float(passive_peak) / peak if peak > 0.0 else math.inf
+            metrics['peak_reduction'] = float(passive_peak) / peak if peak > 0.0 else math.inf
     commands = trace.command.between(t0, end + 1e-9)
     metrics['peak_command'] = float(np.max(np.abs(commands.v))) if len(commands) else math.nan
     if len(trace.command):

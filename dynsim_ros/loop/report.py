@@ -63,7 +63,7 @@ def metric_lines(scenario, evaluation):
             'after the step',
             f'  passive peak            {_num(m.get("passive_peak"), unit)} (same plant and '
             'disturbance, controller off, offline)',
-            f'  reduction factor        {_num(m.get("reduction"), "x", 3)}',
+            f'  reduction factor        {_num(m.get("peak_reduction"), "x", 3)}',
         ]
     lines.append(f'  peak |command|          {_num(m.get("peak_command"), command)} '
                  f'({scenario.command_input}); whole run ' + _with(

@@ -12,6 +12,7 @@ and rules: ``doc/loop.md``.
 from dataclasses import dataclass, field
 import math
 import pathlib
+import re
 
 from dynsim_ros.control import controller_class
 from dynsim_ros.loop import fault_schedule
@@ -26,7 +27,16 @@ from dynsim_ros.settings.paramfile import matches, ParamFileError, read_blocks
 from dynsim_ros.settings.params import ParameterError
 
 #: The scenarios shipped with the package, in the order ``loop all`` runs them.
-SCENARIO_NAMES = ('tank', 'table', 'aircraft_pitch')
+SCENARIO_NAMES = ('tank', 'table', 'aircraft_pitch', 'two_tank')
+
+#: File name endings that make a ``loop`` argument a scenario file, not a name.
+SCENARIO_SUFFIXES = ('.yaml', '.yml')
+
+#: Prefix of a scenario file's stem that is not part of the scenario's name.
+SCENARIO_PREFIX = 'scenario_'
+
+#: A scenario name: one ROS name token, since it is the namespace ``/<name>``.
+NAME_PATTERN = re.compile(r'[A-Za-z][A-Za-z0-9_]*')
 
 #: Key of the runner's block in a scenario file.
 LOOP_BLOCK = 'dynsim_loop'
@@ -42,9 +52,24 @@ SPEC_KEYS = {
     'peak_reduction_min': 'passive peak / controlled peak at or above this',
 }
 
-#: Keys of the ``dynsim_loop`` block besides ``spec.*``.
-LOOP_KEYS = ('description', 'plant', 'command_input', 'controlled_output',
-             'disturbance_input', 'duration', 'settling_threshold', 'base')
+#: Keys of the ``dynsim_loop`` block besides ``spec.*`` and ``faults.*``, with their meaning.
+LOOP_KEYS = {
+    'description': 'one line for the report',
+    'plant': 'the plant model; its node is the executable <plant>_plant, node name <plant>',
+    'command_input': 'the plant input the controller drives; remapped onto command',
+    'controlled_output': 'the plant state or output the sensor measures (its input is '
+                         'remapped onto it) and the metrics judge',
+    'disturbance_input': 'a plant input driven by the signal node (remapped from signal): '
+                         'the scenario is then a disturbance-rejection test',
+    'duration': 'seconds recorded and judged after the step [s]',
+    'settling_threshold': 'half-width of the settling band, a fraction of the step',
+    'base': 'a shipped scenario this one builds on: its file applies first and its '
+            'namespace is used',
+}
+
+#: Defaults of the optional ``dynsim_loop`` keys; the others are required.
+LOOP_DEFAULTS = {'description': '', 'disturbance_input': '', 'settling_threshold': 0.02,
+                 'base': ''}
 
 #: Scenarios shipped besides SCENARIO_NAMES, each a base scenario with scheduled faults
 #: (``loop NAME`` runs them; ``loop all`` does not).
@@ -358,6 +383,20 @@ def _check_node_keys(name, role, node_name, values, plant):
                 f"known: {', '.join(sorted(known))}")))
 
 
+def _check_own_keys(name, namespace, path, blocks, plant, node_names):
+    """Refuse a block of the scenario's own file that selects none of its nodes."""
+    fqns = [f'{namespace}/{node}' for node in node_names]
+    for key, _ in blocks:
+        if key.strip('/') == LOOP_BLOCK or key == plant:
+            continue
+        if not any(matches(key, fqn) for fqn in fqns):
+            raise ScenarioError(
+                f"scenario file '{path}': the key '{key}' selects no node of the scenario "
+                f"'{name}' ({', '.join(fqns)}); the file's name gives the namespace "
+                '(scenario_<name>.yaml or <name>.yaml -> /<name>, or the namespace of the '
+                f"base), so key the blocks '{namespace}/<node>' or '/**/<node>'")
+
+
 def _loop_settings(name, per_file):
     """Return the merged ``dynsim_loop`` parameters and check their names."""
     settings = {}
@@ -379,7 +418,7 @@ def _loop_settings(name, per_file):
         elif key not in LOOP_KEYS:
             raise ScenarioError(str(ParameterError(
                 key, value, f"a key of the '{LOOP_BLOCK}' block: " + ', '.join(
-                    LOOP_KEYS + ('spec.*', 'faults.*')))))
+                    tuple(LOOP_KEYS) + ('spec.*', 'faults.*')))))
     return settings
 
 
@@ -401,6 +440,46 @@ def _check_multiple(scenario, role):
             f'{role}.sample_time', period,
             f'a whole multiple of the plant step_size ({h:g} s), so that the offline '
             'loop runs the same sample times')))
+
+
+def is_scenario_file(arg):
+    """Return whether a ``loop`` argument is a scenario file (a path), not a name."""
+    return str(arg).endswith(SCENARIO_SUFFIXES) or '/' in str(arg)
+
+
+def scenario_name(path):
+    """Return the name (namespace) of a scenario file: its stem without ``scenario_``."""
+    stem = pathlib.Path(path).stem
+    if stem.startswith(SCENARIO_PREFIX) and len(stem) > len(SCENARIO_PREFIX):
+        stem = stem[len(SCENARIO_PREFIX):]
+    return stem
+
+
+def load(arg, params_files=(), duration=None):
+    """
+    Load a scenario given as a shipped name or as the path of a scenario file.
+
+    A path (:func:`is_scenario_file`) may be anywhere; the scenario's name
+    and namespace come from the file name (:func:`scenario_name`).
+
+    Raises
+    ------
+    ScenarioError
+        As :func:`load_scenario`, and for a missing file or a file name that
+        is not a ROS name.
+
+    """
+    if not is_scenario_file(arg):
+        return load_scenario(arg, params_files, duration)
+    path = pathlib.Path(arg).resolve()
+    if not path.is_file():
+        raise ScenarioError(f"scenario file '{arg}' does not exist (or is not a file)")
+    name = scenario_name(path)
+    if not NAME_PATTERN.fullmatch(name):
+        raise ScenarioError(
+            f"scenario file '{arg}': the name '{name}' from its file name is its namespace, "
+            'so it must be a ROS name: a letter, then letters, digits or _ (rename the file)')
+    return load_scenario(name, params_files, duration, path=path)
 
 
 def load_scenario(name, params_files=(), duration=None, path=None):
@@ -444,7 +523,8 @@ def load_scenario(name, params_files=(), duration=None, path=None):
         raise ScenarioError(str(ParameterError(
             f'{LOOP_BLOCK}.plant', plant, 'one of ' + ', '.join(MODELS))))
     roles = [('plant', plant), ('sensor', 'sensor'), ('controller', 'controller')]
-    disturbance = settings.get('disturbance_input') or None
+    disturbance = settings.get('disturbance_input', LOOP_DEFAULTS['disturbance_input']) \
+        or None
     if disturbance:
         roles.append(('signal', 'signal'))
     # The plant node applies a block keyed by its bare name too (for what rcl did
@@ -452,6 +532,9 @@ def load_scenario(name, params_files=(), duration=None, path=None):
     names = {node_name for _, node_name in roles} - {plant}
     for path_, blocks in zip(files, per_file):
         _check_bare_keys(path_, blocks, names, namespace)
+    own_index = 1 if base is not None else 0
+    _check_own_keys(name, namespace, files[own_index], per_file[own_index], plant,
+                    [n for _, n in roles])
     params = {}
     for role, node_name in roles:
         values = {}
@@ -477,10 +560,11 @@ def load_scenario(name, params_files=(), duration=None, path=None):
         controlled_output=str(settings.get('controlled_output', '')),
         disturbance_input=disturbance,
         duration=_number('duration', settings.get('duration')),
-        settling_threshold=_number('settling_threshold',
-                                   settings.get('settling_threshold', 0.02)),
+        settling_threshold=_number('settling_threshold', settings.get(
+            'settling_threshold', LOOP_DEFAULTS['settling_threshold'])),
         spec={k: float(v) for k, v in spec.items()},
-        description=str(settings.get('description', '')), params=params, base=base)
+        description=str(settings.get('description', LOOP_DEFAULTS['description'])),
+        params=params, base=base)
     _check_wiring(scenario)
     try:
         scenario.faults = fault_schedule.parse(
