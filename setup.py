@@ -46,5 +46,8 @@ setup(
     description='Real-time simulated plants, sensors and controllers for ROS 2.',
     license='Apache-2.0',
     tests_require=['pytest'],
-    entry_points={'console_scripts': console_scripts},
+    # The pytest plugin (dynsim_ros.testing.plugin): the dynsim_loop fixture in any test
+    # file, no conftest needed.
+    entry_points={'console_scripts': console_scripts,
+                  'pytest11': ['dynsim_ros = dynsim_ros.testing.plugin']},
 )

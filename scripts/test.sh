@@ -14,4 +14,5 @@ export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 100) + 1 ))}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 echo "[test] ROS_DOMAIN_ID=$ROS_DOMAIN_ID"
 cd "$here"
-exec python -m pytest -p no:cacheprovider test "$@"
+# examples/hil is the HIL example (a user's controller in the loop); CI runs it too.
+exec python -m pytest -p no:cacheprovider test examples/hil "$@"
