@@ -6,26 +6,32 @@ Starts the plant, sensor and controller nodes in the namespace ``/tank`` with
 ``/tank/command``, the sensor measures ``/tank/level`` and the controller
 steps its setpoint from 0 to 0.2 m five seconds after it starts.  The
 ``loop tank`` command starts the same nodes and judges the run.
+
+Arguments (``dynsim_ros.loop.launching.LAUNCH_ARGUMENTS``, ``doc/scenario.md``):
+``use_sim_time:=true``, ``controller:=builtin|external``,
+``clock:=none|paced|lockstep``, ``real_time_factor:=R`` and an extra
+``params_file:=FILE``, e.g. ``controller:=external clock:=lockstep`` to put
+a controller of yours in the loop.
 """
 
-import os
-
-from ament_index_python.packages import get_package_share_directory
+from dynsim_ros.loop.launching import LAUNCH_ARGUMENTS, launch_nodes
 from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+SCENARIO = 'tank'
+
+
+def _nodes(context):
+    """Return the nodes for the launch arguments' values."""
+    values = {arg: LaunchConfiguration(arg).perform(context) for arg, _, _ in LAUNCH_ARGUMENTS}
+    return [Node(**kwargs) for kwargs in launch_nodes(SCENARIO, **values)]
 
 
 def generate_launch_description():
-    """Return the tank scenario's nodes with their namespace, parameters and remaps."""
-    config = os.path.join(get_package_share_directory('dynsim_ros'), 'config',
-                          'scenario_tank.yaml')
-    return LaunchDescription([
-        Node(package='dynsim_ros', executable='tank_plant', name='tank',
-             namespace='/tank', parameters=[config],
-             remappings=[('inflow', 'command')], output='screen'),
-        Node(package='dynsim_ros', executable='sensor', name='sensor',
-             namespace='/tank', parameters=[config],
-             remappings=[('input', 'level')], output='screen'),
-        Node(package='dynsim_ros', executable='controller', name='controller',
-             namespace='/tank', parameters=[config], output='screen'),
-    ])
+    """Return the launch arguments and the scenario's nodes."""
+    return LaunchDescription(
+        [DeclareLaunchArgument(arg, default_value=default, description=meaning)
+         for arg, default, meaning in LAUNCH_ARGUMENTS]
+        + [OpaqueFunction(function=_nodes)])

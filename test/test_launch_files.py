@@ -1,13 +1,13 @@
 """
-The launch files start what the ``loop`` runner starts, read without launch_ros.
+The launch files start what the ``loop`` runner starts, checked without launch_ros.
 
-launch and launch_ros are not installed here, so each ``launch/<scenario>.launch.py``
-is parsed with :mod:`ast`: its ``Node(...)`` calls must give the runner's
-executables, node names, namespace and remaps, and its parameters file must
-be the scenario's config in the installed share directory.  The API names
-used (``LaunchDescription``, ``launch_ros.actions.Node`` with ``package``,
-``executable``, ``name``, ``namespace``, ``parameters``, ``remappings``) are
-checked against a fixed list of launch_ros's keyword arguments.
+launch and launch_ros are not installed here, so each
+``launch/<scenario>.launch.py`` is parsed with :mod:`ast`: it must declare
+the launch arguments of :mod:`dynsim_ros.loop.launching` and build its nodes
+from :func:`~dynsim_ros.loop.launching.launch_nodes` for its own scenario.
+That function is ROS-free and is checked here for every argument against
+the scenario (the nodes, names, namespace, remaps and parameters files the
+runner uses) and the clock plan.
 """
 
 import ast
@@ -15,73 +15,71 @@ import os
 import pathlib
 
 from conftest import share
+from dynsim_ros.loop.launching import LAUNCH_ARGUMENTS, launch_nodes, SETPOINT_NODE
 from dynsim_ros.loop.scenario import load_scenario, SCENARIO_NAMES
 import pytest
 
 LAUNCH = pathlib.Path(__file__).resolve().parent.parent / 'launch'
 
-#: Keyword arguments of launch_ros.actions.Node that the launch files may use.
+#: Names each launch file imports, by module.
+IMPORTS = {('launch', 'LaunchDescription'), ('launch.actions', 'DeclareLaunchArgument'),
+           ('launch.actions', 'OpaqueFunction'), ('launch.substitutions', 'LaunchConfiguration'),
+           ('launch_ros.actions', 'Node'), ('dynsim_ros.loop.launching', 'LAUNCH_ARGUMENTS'),
+           ('dynsim_ros.loop.launching', 'launch_nodes')}
+
+#: Keyword arguments of launch_ros.actions.Node that launch_nodes may give.
 NODE_KEYWORDS = {'package', 'executable', 'name', 'namespace', 'parameters', 'remappings',
                  'output', 'arguments', 'ros_arguments', 'exec_name', 'respawn'}
 
 
-def _literal_path(call):
-    """Return the file parts of ``os.path.join(get_package_share_directory(PKG), ...)``."""
-    assert isinstance(call, ast.Call) and ast.unparse(call.func) == 'os.path.join'
-    first = call.args[0]
-    assert isinstance(first, ast.Call) and ast.unparse(first.func) == \
-        'get_package_share_directory'
-    package = ast.literal_eval(first.args[0])
-    return package, [ast.literal_eval(a) for a in call.args[1:]]
-
-
 def _parse(name):
-    """Return ``(imports, config parts, nodes)`` of one launch file."""
+    """Return the launch file's imports, SCENARIO constant and function names."""
     tree = ast.parse((LAUNCH / f'{name}.launch.py').read_text())
     imports = {(node.module, alias.name) for node in ast.walk(tree)
                if isinstance(node, ast.ImportFrom) for alias in node.names}
-    funcs = [f for f in tree.body if isinstance(f, ast.FunctionDef)]
-    assert [f.name for f in funcs] == ['generate_launch_description']
-    assigns = {t.id: node.value for node in ast.walk(funcs[0])
-               if isinstance(node, ast.Assign) for t in node.targets
-               if isinstance(t, ast.Name)}
-    returns = [n for n in ast.walk(funcs[0]) if isinstance(n, ast.Return)]
-    assert len(returns) == 1 and ast.unparse(returns[0].value.func) == 'LaunchDescription'
-    nodes = []
-    for call in returns[0].value.args[0].elts:
-        assert ast.unparse(call.func) == 'Node' and not call.args
-        kwargs = {}
-        for kw in call.keywords:
-            assert kw.arg in NODE_KEYWORDS, kw.arg
-            if kw.arg == 'parameters':
-                kwargs['parameters'] = [_literal_path(assigns[e.id]) if isinstance(e, ast.Name)
-                                        else ast.literal_eval(e) for e in kw.value.elts]
-            else:
-                kwargs[kw.arg] = ast.literal_eval(kw.value)
-        nodes.append(kwargs)
-    return imports, nodes
+    constants = {t.id: ast.literal_eval(node.value) for node in tree.body
+                 if isinstance(node, ast.Assign) for t in node.targets}
+    funcs = {f.name: f for f in tree.body if isinstance(f, ast.FunctionDef)}
+    return imports, constants, funcs
 
 
 @pytest.mark.parametrize('name', SCENARIO_NAMES)
-def test_launch_file_matches_the_runner(name):
+def test_launch_file_declares_the_arguments_and_uses_the_recipe(name):
+    """Each launch file: the arguments, launch_nodes of its own scenario, Node per entry."""
+    imports, constants, funcs = _parse(name)
+    assert IMPORTS <= imports
+    assert constants == {'SCENARIO': name}
+    assert set(funcs) == {'generate_launch_description', '_nodes'}
+    text = ast.unparse(funcs['generate_launch_description'])
+    assert 'DeclareLaunchArgument(arg, default_value=default, description=meaning)' in text
+    assert 'for arg, default, meaning in LAUNCH_ARGUMENTS' in text
+    assert 'OpaqueFunction(function=_nodes)' in text
+    nodes = ast.unparse(funcs['_nodes'])
+    assert 'LaunchConfiguration(arg).perform(context) for arg, _, _ in LAUNCH_ARGUMENTS' in nodes
+    assert 'Node(**kwargs) for kwargs in launch_nodes(SCENARIO, **values)' in nodes
+
+
+def test_arguments_are_the_ones_ros_users_expect():
+    """use_sim_time, controller, clock, real_time_factor, params_file, with defaults."""
+    assert [(a, d) for a, d, _ in LAUNCH_ARGUMENTS] == [
+        ('use_sim_time', 'false'), ('controller', 'builtin'), ('clock', 'none'),
+        ('real_time_factor', '1.0'), ('params_file', '')]
+
+
+@pytest.mark.parametrize('name', SCENARIO_NAMES)
+def test_default_launch_is_what_the_runner_starts(name):
     """Executables, names, namespace, remaps and config are those the runner uses."""
-    imports, nodes = _parse(name)
-    assert ('launch', 'LaunchDescription') in imports
-    assert ('launch_ros.actions', 'Node') in imports
-    assert ('ament_index_python.packages', 'get_package_share_directory') in imports
     scenario = load_scenario(name)
+    nodes = launch_nodes(name)
     expected = scenario.nodes()
     assert [n['executable'] for n in nodes] == [e.executable for e in expected]
     for node, launch in zip(nodes, expected):
-        assert node['package'] == 'dynsim_ros'
-        assert node['name'] == launch.name
-        assert '/' + node['namespace'].strip('/') == scenario.namespace
-        assert [tuple(r) for r in node.get('remappings', [])] == list(launch.remaps)
-        (package, parts), = node['parameters']
-        assert package == 'dynsim_ros'
-        assert parts == ['config', f'scenario_{name}.yaml']
-        assert os.path.join(share(), *parts) == scenario.files[0]
-        assert os.path.isfile(share(*parts))
+        assert set(node) <= NODE_KEYWORDS
+        assert node['package'] == 'dynsim_ros' and node['name'] == launch.name
+        assert node['namespace'] == scenario.namespace
+        assert node['remappings'] == list(launch.remaps)
+        assert node['parameters'] == [os.path.join(share(), 'config', f'scenario_{name}.yaml')]
+        assert os.path.isfile(node['parameters'][0])
 
 
 @pytest.mark.parametrize('name', SCENARIO_NAMES)
@@ -90,11 +88,37 @@ def test_launch_file_is_installed(name):
     assert os.path.isfile(share('launch', f'{name}.launch.py'))
 
 
-def test_config_keys_select_the_launched_nodes():
-    """Every node of a launch file has a block keyed by its fully qualified name."""
-    from dynsim_ros.settings.paramfile import read_blocks
-    for name in SCENARIO_NAMES:
-        _, nodes = _parse(name)
-        keys = {key for key, _ in read_blocks(share('config', f'scenario_{name}.yaml'))}
-        for node in nodes:
-            assert f"/{node['namespace'].strip('/')}/{node['name']}" in keys
+def test_external_controller_leaves_ours_out_and_publishes_the_setpoint():
+    """controller:=external: no controller node; a signal node gives the setpoint profile."""
+    scenario = load_scenario('aircraft_pitch')
+    nodes = launch_nodes('aircraft_pitch', controller='external')
+    assert [n['name'] for n in nodes] == ['aircraft_pitch', 'sensor', SETPOINT_NODE]
+    setpoint = nodes[-1]
+    assert setpoint['executable'] == 'signal' and setpoint['namespace'] == '/aircraft_pitch'
+    assert setpoint['remappings'] == [('signal', 'setpoint')]
+    assert setpoint['parameters'] == [{'profile': 'step:0.0,0.2,5.0', 'sample_time': 0.02}]
+    assert scenario.params['controller']['setpoint_profile'] == 'step:0.0,0.2,5.0'
+
+
+def test_use_sim_time_and_params_file_reach_every_node(tmp_path):
+    """use_sim_time:=true and params_file:=FILE apply to each node, after the scenario."""
+    extra = tmp_path / 'retune.yaml'
+    extra.write_text('/**/controller:\n  ros__parameters:\n    kp: 0.03\n')
+    nodes = launch_nodes('tank', use_sim_time='true', params_file=str(extra))
+    for node in nodes:
+        assert node['parameters'][1:] == [str(extra), {'use_sim_time': True}]
+    with pytest.raises(ValueError, match='missing.yaml'):
+        launch_nodes('tank', params_file=str(tmp_path / 'missing.yaml'))
+
+
+@pytest.mark.parametrize('argument, value, message', [
+    ('use_sim_time', 'maybe', "use_sim_time:='maybe' is not allowed: true or false"),
+    ('controller', 'mine', "controller:='mine' is not allowed: one of builtin, external"),
+    ('clock', 'wall', "clock:='wall' is not allowed: one of none, paced, lockstep"),
+    ('real_time_factor', '-2', "real_time_factor:='-2' is not allowed: a number > 0"),
+])
+def test_bad_arguments_are_one_clear_error(argument, value, message):
+    """A value that is not allowed names the argument, the value and what is allowed."""
+    with pytest.raises(ValueError) as err:
+        launch_nodes('tank', **{argument: value})
+    assert message in str(err.value)

@@ -264,12 +264,17 @@ class Scenario:
         return Step(kind, topic, *signal.values)
 
     @property
-    def setpoint_signal(self):
-        """Return the controller's setpoint as a :class:`Signal` of its node time."""
+    def setpoint_profile(self):
+        """Return the controller's setpoint as a Signal SPEC of its node time."""
         profile = self.params['controller'].get('setpoint_profile', '')
         if str(profile).strip():
-            return Signal(profile)
-        return Signal(f"const:{float(self.params['controller'].get('initial_setpoint', 0.0))!r}")
+            return str(profile)
+        return f"const:{float(self.params['controller'].get('initial_setpoint', 0.0))!r}"
+
+    @property
+    def setpoint_signal(self):
+        """Return the controller's setpoint as a :class:`Signal` of its node time."""
+        return Signal(self.setpoint_profile)
 
     def sample_time(self, role):
         """Return the sample time of a node role [s] (the plant's is its step size)."""

@@ -1,0 +1,149 @@
+"""
+What a scenario's launch file starts, without launch_ros: the nodes and their settings.
+
+``launch/<scenario>.launch.py`` declares :data:`LAUNCH_ARGUMENTS` and turns
+each entry of :func:`launch_nodes` into a ``launch_ros.actions.Node``; the
+recipe lives here, so the launch files and ``loop`` start the same nodes
+with the same parameters (the clock plan of :mod:`dynsim_ros.loop.clocked`).
+Manual: ``doc/scenario.md`` (section "Launch files").
+"""
+
+from dynsim_ros.loop.scenario import load
+
+#: The launch arguments: name, default (text, as launch passes it) and meaning.
+LAUNCH_ARGUMENTS = (
+    ('use_sim_time', 'false', 'true: every node follows /clock (implied by clock:=paced or '
+     'lockstep; with clock:=none something else must publish /clock)'),
+    ('controller', 'builtin', "builtin: the scenario's controller node; external: none, a "
+     'node of yours subscribes measurement and setpoint and publishes command in the '
+     "scenario's namespace (a setpoint node publishes the scenario's setpoint profile)"),
+    ('clock', 'none', 'none: the system clock; paced or lockstep: start the clock node '
+     '(doc/clock.md) and run every node on its time'),
+    ('real_time_factor', '1.0', 'simulated seconds per wall second of a paced clock'),
+    ('params_file', '', "extra ROS 2 parameters file applied after the scenario's own "
+     '(empty: none)'),
+)
+
+#: Values of the ``clock`` launch argument (``none`` is ``loop --clock wall``).
+LAUNCH_CLOCKS = ('none', 'paced', 'lockstep')
+
+#: Values of the ``controller`` launch argument.
+LAUNCH_CONTROLLERS = ('builtin', 'external')
+
+#: Node name of the setpoint publisher that replaces our controller's profile.
+SETPOINT_NODE = 'setpoint'
+
+_TRUE, _FALSE = ('true', '1', 'yes', 'on'), ('false', '0', 'no', 'off', '')
+
+
+def _flag(name, value):
+    """Return a launch argument's text as a bool, or raise a ValueError naming it."""
+    text = str(value).strip().lower()
+    if text in _TRUE or text in _FALSE:
+        return text in _TRUE
+    raise ValueError(f'launch argument {name}:={value!r} is not allowed: true or false')
+
+
+def _choice(name, value, choices):
+    """Return ``value`` if it is one of ``choices``, else raise a ValueError naming it."""
+    if value not in choices:
+        raise ValueError(f'launch argument {name}:={value!r} is not allowed: one of '
+                         f"{', '.join(choices)}")
+    return value
+
+
+def _rate(value):
+    """Return the real-time factor's text as a float > 0, or raise a ValueError."""
+    try:
+        rate = float(value)
+    except (TypeError, ValueError):
+        rate = float('nan')
+    if not rate > 0.0 or rate == float('inf'):
+        raise ValueError(f'launch argument real_time_factor:={value!r} is not allowed: a '
+                         'number > 0')
+    return rate
+
+
+def _plan(scenario, clock, rate, controller):
+    """Return the clock plan of a clocked launch (the clock node's and nodes' parameters)."""
+    try:
+        from dynsim_ros.loop.clocked import plan
+    except ImportError:
+        raise ValueError(f'launch argument clock:={clock} needs the clock node, which this '
+                         'build of dynsim_ros does not have; use clock:=none') from None
+    return plan(scenario, clock=clock, real_time_factor=rate, controller=controller)
+
+
+def launch_nodes(scenario_name, use_sim_time='false', controller='builtin', clock='none',
+                 real_time_factor='1.0', params_file=''):
+    """
+    Return the keyword arguments of each ``launch_ros.actions.Node`` of a scenario.
+
+    Parameters
+    ----------
+    scenario_name : str
+        A shipped scenario's name or the path of a scenario file.
+    use_sim_time, controller, clock, real_time_factor, params_file : str
+        The launch arguments (:data:`LAUNCH_ARGUMENTS`), as text.
+
+    Returns
+    -------
+    list of dict
+        ``package``, ``executable``, ``name``, ``namespace``, ``parameters``
+        (files and dicts, applied in order), ``remappings``, ``output``: the
+        clock node first when clocked, then the scenario's nodes as ``loop``
+        starts them, and the setpoint node with an external controller.
+
+    Raises
+    ------
+    ValueError
+        For an argument that is not allowed, or a scenario that cannot be used.
+
+    """
+    sim_time = _flag('use_sim_time', use_sim_time)
+    controller = _choice('controller', controller, LAUNCH_CONTROLLERS)
+    clock = _choice('clock', clock, LAUNCH_CLOCKS)
+    rate = _rate(real_time_factor)
+    scenario = load(scenario_name, [params_file] if params_file else ())
+    node_params, nodes = {}, []
+    external = controller == 'external'
+    plan = None
+    if clock != 'none':
+        plan = _plan(scenario, clock, rate, controller)
+        node_params = plan.node_params
+        # No runner unpauses it: a lockstep clock waits for its participants by itself.
+        nodes.append(_node('clock', 'clock', '', [_plain(dict(plan.clock_params,
+                                                              start_paused=False))]))
+    for launch in scenario.nodes():
+        if launch.role == 'controller' and external:
+            continue
+        extra = dict(node_params.get(launch.role, {}))
+        if sim_time:
+            extra['use_sim_time'] = True
+        parameters = list(scenario.files) + ([_plain(extra)] if extra else [])
+        nodes.append(_node(launch.executable, launch.name, scenario.namespace, parameters,
+                           launch.remaps))
+    if external:
+        values = {'profile': scenario.setpoint_profile,
+                  'sample_time': scenario.sample_time('controller')}
+        if plan is not None and plan.clocked:
+            values['use_sim_time'] = True
+        if plan is not None and plan.clock == 'lockstep':
+            values.update(lockstep=True, lockstep_after=list(plan.external_after))
+        if sim_time:
+            values['use_sim_time'] = True
+        nodes.append(_node('signal', SETPOINT_NODE, scenario.namespace, [values],
+                           (('signal', 'setpoint'),)))
+    return nodes
+
+
+def _plain(values):
+    """Return parameter values with tuples as lists (as launch_ros wants them)."""
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
+
+
+def _node(executable, name, namespace, parameters, remaps=()):
+    """Return one node's ``launch_ros.actions.Node`` keyword arguments."""
+    return {'package': 'dynsim_ros', 'executable': executable, 'name': name,
+            'namespace': namespace or '/', 'parameters': parameters,
+            'remappings': [tuple(r) for r in remaps], 'output': 'screen'}
