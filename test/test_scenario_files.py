@@ -154,9 +154,11 @@ def test_csv_and_json_of_an_offline_run(tmp_path):
     scenario = load('table', duration=1.0)
     trace = offline.run(scenario)
     h = scenario.step_size
-    # One row per plant frame, on the frame grid from 0.
-    assert np.array_equal(table['t'], np.arange(table['t'].size) * h)
-    assert np.array_equal(table['output'], trace.output.v)
+    # One row per plant frame, on the frame grid from 0 to the end of the judged window.
+    n = table['t'].size
+    assert np.array_equal(table['t'], np.arange(n) * h)
+    assert table['t'][-1] == pytest.approx(trace.step_time(scenario.step) + 1.0, abs=1e-9)
+    assert np.array_equal(table['output'], trace.output.v[:n])
     # Held samples: spot-check rows against the raw series, by hand.
     for i in (0, 1, 2, 7, table['t'].size // 2, table['t'].size - 1):
         t = table['t'][i]

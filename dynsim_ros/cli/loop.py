@@ -217,7 +217,8 @@ def _run_one(name, args, several=False):
             return _fail(name, CONFIG_ERROR, str(err))
         print(f'[{label}] plot written to {path}', flush=True)
     if csv_path:
-        results.write_csv(csv_path, results.trace_table(scenario, trace))
+        results.write_csv(csv_path, results.trace_table(scenario, trace,
+                                                        evaluation.step_time))
     spec = 'PASS' if evaluation.passed else 'FAIL'
     if health is not None and not health.healthy:
         status, word = UNHEALTHY, 'not healthy'

@@ -38,16 +38,19 @@ def _held(series, t):
     return out
 
 
-def trace_table(scenario, trace):
+def trace_table(scenario, trace, step_time=None):
     """
     Return the judged signals of a run, one row per published plant frame.
 
     Parameters
     ----------
     scenario : dynsim_ros.loop.scenario.Scenario
-        The scenario (whether there is a disturbance).
+        The scenario (whether there is a disturbance, the duration).
     trace : dynsim_ros.loop.traces.Trace
         The run's signals.
+    step_time : float, optional
+        When the judged step happened; the rows end with the judged window
+        (``step_time + duration``).  Without it they end with the recording.
 
     Returns
     -------
@@ -56,18 +59,28 @@ def trace_table(scenario, trace):
         on the trace's time axis [s], ``output`` the controlled output there,
         and every other signal held at its latest sample at or before the
         row (NaN before its first sample).  ``disturbance`` only for a
-        disturbance scenario.
+        disturbance scenario.  Rows stop, too, at the last sample of the
+        signal recorded least far: later rows could still change (a sample
+        of theirs may have been on its way), so every row is final.
 
     """
     order = np.argsort(trace.output.t, kind='stable')
     t, output = trace.output.t[order], trace.output.v[order]
     keep = np.concatenate(([True], np.diff(t) > 0.0)) if t.size else np.zeros(0, bool)
     t, output = t[keep], output[keep]
-    table = {'t': t, 'setpoint': _held(trace.setpoint, t),
-             'measurement': _held(trace.measurement, t), 'command': _held(trace.command, t),
-             'output': output}
+    held = {'setpoint': trace.setpoint, 'measurement': trace.measurement,
+            'command': trace.command}
     if scenario.disturbance_input:
-        table['disturbance'] = _held(trace.disturbance, t)
+        held['disturbance'] = trace.disturbance
+    ends = [float(np.max(series.t)) for series in held.values()
+            if series is not None and len(series)]
+    if step_time is not None:
+        ends.append(step_time + scenario.duration)
+    if ends and t.size:
+        inside = t <= min(ends) + TIME_TOLERANCE
+        t, output = t[inside], output[inside]
+    table = {name: _held(series, t) for name, series in held.items()}
+    table.update(t=t, output=output)
     return {name: table[name] for name in TRACE_COLUMNS if name in table}
 
 

@@ -21,6 +21,7 @@ COMMAND = f'{shlex.quote(sys.executable)} {shlex.quote(str(CONTROLLER))}'
 
 
 @pytest.mark.ros
+@pytest.mark.slow
 def test_pitch_controller_meets_the_requirements_in_lockstep(dynsim_loop):
     """Overshoot, rise time, settling time and steady-state error within the spec."""
     result = dynsim_loop('aircraft_pitch', clock='lockstep', controller_command=COMMAND,
