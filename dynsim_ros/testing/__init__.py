@@ -19,6 +19,7 @@ import signal
 import subprocess
 import tempfile
 
+from dynsim_ros.loop.processes import executable, OnlineError
 from dynsim_ros.loop.results import read_csv
 from dynsim_ros.loop.scenario import load
 
@@ -103,10 +104,6 @@ class LoopResult:
 
 def _loop_executable():
     """Return the installed ``loop`` console script."""
-    try:
-        from dynsim_ros.loop.processes import executable, OnlineError
-    except ImportError:
-        from dynsim_ros.loop.online import executable, OnlineError
     try:
         return executable('loop')
     except OnlineError as err:
