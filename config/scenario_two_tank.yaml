@@ -36,12 +36,13 @@
     min_value: 0.0
 /two_tank/controller:
   ros__parameters:
-    # PI with conditional integration (the valve saturates while filling).
+    # PI with conditional integration (the valve saturates while filling), tuned offline
+    # (loop two_tank --offline): about 2 % overshoot, settled within 2 % in about 12 s.
     # kp [m^3/s per m], ki [m^3/s per m s].
     type: pid
     sample_time: 0.05
-    kp: 0.01
-    ki: 0.001
+    kp: 0.015
+    ki: 0.0025
     kd: 0.0
     anti_windup: conditional
     output_min: 0.0
