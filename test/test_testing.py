@@ -30,6 +30,8 @@ LTI = """
     output_names: ['y']
     step_size: 0.01
     diagnostics_period: 0.2
+    # A loaded machine makes the plant late, not slip: the run stays judged.
+    max_catch_up_frames: 1000
 /quick/sensor:
   ros__parameters:
     sample_time: 0.02
