@@ -18,7 +18,7 @@ from dynsim_ros.testing import loop_argv, LoopError, run_loop
 import numpy as np
 import pytest
 
-#: A first-order lag dx/dt = -x + u under PI control, its step 0.3 s after the start.
+#: A first-order lag dx/dt = -x + u under PI control, its step 2 s after the start.
 LTI = """
 /quick/lti:
   ros__parameters:
@@ -41,7 +41,7 @@ LTI = """
     sample_time: 0.02
     kp: 2.0
     ki: 2.0
-    setpoint_profile: 'step:0.0,1.0,0.3'
+    setpoint_profile: 'step:0.0,1.0,2.0'
 dynsim_loop:
   ros__parameters:
     plant: lti

@@ -189,4 +189,3 @@ def write_json(path, runs, status):
     """Write the ``--json`` document: the format, the exit status and every run."""
     document = {'format': JSON_FORMAT, 'status': int(status), 'runs': list(runs)}
     pathlib.Path(path).write_text(json.dumps(document, indent=2, allow_nan=False) + '\n')
-
