@@ -15,6 +15,7 @@ import os
 import pathlib
 
 from conftest import share
+from dynsim_ros.loop import clocked
 from dynsim_ros.loop.launching import LAUNCH_ARGUMENTS, launch_nodes, SETPOINT_NODE
 from dynsim_ros.loop.scenario import load_scenario, SCENARIO_NAMES
 import pytest
@@ -122,3 +123,38 @@ def test_bad_arguments_are_one_clear_error(argument, value, message):
     with pytest.raises(ValueError) as err:
         launch_nodes('tank', **{argument: value})
     assert message in str(err.value)
+
+
+@pytest.mark.parametrize('clock', ['paced', 'lockstep'])
+@pytest.mark.parametrize('controller', ['builtin', 'external'])
+def test_clocked_launch_starts_the_clock_with_the_runners_plan(clock, controller):
+    """clock:=paced|lockstep: the clock node first, every node with the loop's clock plan."""
+    scenario = load_scenario('table')
+    plan = clocked.plan(scenario, clock=clock, real_time_factor=2.5, controller=controller)
+    nodes = launch_nodes('table', clock=clock, real_time_factor='2.5', controller=controller)
+    first = nodes[0]
+    assert (first['executable'], first['name'], first['namespace']) == ('clock', 'clock', '/')
+    (params,) = first['parameters']
+    # No runner is there to unpause it; only an external controller in lockstep waits.
+    assert params.pop('start_paused') is (clock == 'lockstep' and controller == 'external')
+    assert params == {k: list(v) if isinstance(v, tuple) else v
+                      for k, v in plan.clock_params.items() if k != 'start_paused'}
+    assert params['real_time_factor'] == 2.5 and params['mode'] == clock
+    by_role = {launch.name: launch.role for launch in scenario.nodes()}
+    for node in nodes[1:]:
+        if node['name'] == SETPOINT_NODE:
+            assert controller == 'external'
+            values = node['parameters'][0]
+            assert values['use_sim_time'] is True
+            assert values.get('lockstep', False) == (clock == 'lockstep')
+            if clock == 'lockstep':
+                assert values['lockstep_after'] == list(plan.external_after)
+            continue
+        role = by_role[node['name']]
+        extra = node['parameters'][-1]
+        assert extra == {k: list(v) if isinstance(v, tuple) else v
+                         for k, v in plan.node_params[role].items()}
+        assert extra['use_sim_time'] is True
+    names = [n['name'] for n in nodes]
+    assert ('controller' in names) == (controller == 'builtin')
+    assert (SETPOINT_NODE in names) == (controller == 'external')

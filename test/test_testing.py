@@ -97,11 +97,8 @@ def test_a_bad_scenario_fails_before_anything_starts(tmp_path):
 
 @pytest.mark.ros
 def test_run_loop_gives_metrics_requirements_health_and_trace(quick, tmp_path):
-    """A wall-clock run of the quick loop: judged, healthy, and its trace agrees."""
-    for attempt in range(2):
-        result = run_loop(quick, clock='wall', directory=tmp_path / f'run{attempt}')
-        if result.healthy:
-            break
+    """A lockstep run (the default) of the quick loop: judged, healthy, its trace agrees."""
+    result = run_loop(quick, directory=tmp_path / 'run0')
     assert result.healthy, result.summary()
     assert result.status == 0 and result.scenario == 'quick'
     assert result.requirements == {'overshoot_max': True, 'command_range': True}
@@ -112,8 +109,8 @@ def test_run_loop_gives_metrics_requirements_health_and_trace(quick, tmp_path):
     trace = result.trace
     assert list(trace) == ['t', 'setpoint', 'measurement', 'command', 'output']
     t, x = trace['t'], trace['output']
-    # One row per plant frame: stamps 0.01 s apart (a frame may be lost on a busy host).
-    assert np.median(np.diff(t)) == pytest.approx(0.01, abs=1e-6)
+    # One row per plant frame, every frame: simulated time 0.01 s apart from 0.
+    assert np.allclose(np.diff(t), 0.01, rtol=0, atol=1e-9) and t[0] == 0.0
     # The closed loop's DC gain is 1 (integral action): x ends at the setpoint.
     assert x[-1] == pytest.approx(1.0, abs=0.03)
     # The overshoot from the trace by hand: peak after the step over the unit step.

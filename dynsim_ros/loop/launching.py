@@ -8,6 +8,7 @@ with the same parameters (the clock plan of :mod:`dynsim_ros.loop.clocked`).
 Manual: ``doc/scenario.md`` (section "Launch files").
 """
 
+from dynsim_ros.loop import clocked
 from dynsim_ros.loop.scenario import load
 
 #: The launch arguments: name, default (text, as launch passes it) and meaning.
@@ -25,10 +26,10 @@ LAUNCH_ARGUMENTS = (
 )
 
 #: Values of the ``clock`` launch argument (``none`` is ``loop --clock wall``).
-LAUNCH_CLOCKS = ('none', 'paced', 'lockstep')
+LAUNCH_CLOCKS = ('none',) + tuple(c for c in clocked.CLOCKS if c != 'wall')
 
 #: Values of the ``controller`` launch argument.
-LAUNCH_CONTROLLERS = ('builtin', 'external')
+LAUNCH_CONTROLLERS = clocked.CONTROLLERS
 
 #: Node name of the setpoint publisher that replaces our controller's profile.
 SETPOINT_NODE = 'setpoint'
@@ -64,14 +65,16 @@ def _rate(value):
     return rate
 
 
-def _plan(scenario, clock, rate, controller):
-    """Return the clock plan of a clocked launch (the clock node's and nodes' parameters)."""
-    try:
-        from dynsim_ros.loop.clocked import plan
-    except ImportError:
-        raise ValueError(f'launch argument clock:={clock} needs the clock node, which this '
-                         'build of dynsim_ros does not have; use clock:=none') from None
-    return plan(scenario, clock=clock, real_time_factor=rate, controller=controller)
+def paused_launch(clock, controller):
+    """
+    Return whether a launch starts the clock paused: lockstep with an external controller.
+
+    Our lockstep subscriptions of an external node's topic are made volatile
+    when its (volatile) publisher is discovered, so a command it published
+    before that could be lost; the ``loop`` runner waits for the graph to
+    settle before it unpauses the clock, a launch leaves that to the user.
+    """
+    return clock == 'lockstep' and controller == 'external'
 
 
 def launch_nodes(scenario_name, use_sim_time='false', controller='builtin', clock='none',
@@ -109,11 +112,15 @@ def launch_nodes(scenario_name, use_sim_time='false', controller='builtin', cloc
     external = controller == 'external'
     plan = None
     if clock != 'none':
-        plan = _plan(scenario, clock, rate, controller)
+        plan = clocked.plan(scenario, clock=clock, real_time_factor=rate,
+                            controller=controller)
         node_params = plan.node_params
-        # No runner unpauses it: a lockstep clock waits for its participants by itself.
+        # No runner unpauses it: a clock with our nodes only runs at once (a lockstep one
+        # waits for its participants by itself); one with an external controller in
+        # lockstep starts paused until the user unpauses it (doc/scenario.md).
+        paused = paused_launch(clock, controller)
         nodes.append(_node('clock', 'clock', '', [_plain(dict(plan.clock_params,
-                                                              start_paused=False))]))
+                                                              start_paused=paused))]))
     for launch in scenario.nodes():
         if launch.role == 'controller' and external:
             continue

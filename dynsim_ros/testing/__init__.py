@@ -19,24 +19,13 @@ import signal
 import subprocess
 import tempfile
 
+from dynsim_ros.loop.clocked import CLOCKS, CONTROLLERS
 from dynsim_ros.loop.processes import executable, OnlineError
 from dynsim_ros.loop.results import read_csv
 from dynsim_ros.loop.scenario import load
 
-#: Who closes the loop: the scenario's own controller node, or the user's.
-CONTROLLERS = ('builtin', 'external')
-
 #: Wall seconds allowed for starting and stopping the nodes, beyond the run itself.
 START_STOP_SLACK = 120.0
-
-
-def clocks():
-    """Return the clocks ``loop --clock`` offers in this build."""
-    try:
-        from dynsim_ros.loop.clocked import CLOCKS
-    except ImportError:
-        return ('wall',)
-    return CLOCKS
 
 
 class LoopError(RuntimeError):
@@ -121,11 +110,8 @@ def loop_argv(scenario, *, clock='lockstep', controller='builtin', controller_co
         For a clock, controller or real-time factor that is not allowed.
 
     """
-    if clock not in clocks():
-        if clock in ('paced', 'lockstep'):
-            raise ValueError(f"clock '{clock}' needs the clock node, which this build of "
-                             "dynsim_ros does not have; use clock='wall'")
-        raise ValueError(f"clock {clock!r} is not allowed: one of {', '.join(clocks())}")
+    if clock not in CLOCKS:
+        raise ValueError(f"clock {clock!r} is not allowed: one of {', '.join(CLOCKS)}")
     if controller not in CONTROLLERS:
         raise ValueError(f'controller {controller!r} is not allowed: one of '
                          f"{', '.join(CONTROLLERS)}")
