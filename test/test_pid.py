@@ -134,6 +134,35 @@ def test_back_calculation_with_zero_tracking_holds_output_at_limit():
     assert not pid.saturated
 
 
+def test_back_calculation_follows_its_equation_for_positive_tracking():
+    """
+    Tt > 0: I[n] (1 + T/Tt) = I[n-1] + ki T e + (T/Tt) (u_lim - P - D) while clamped.
+
+    Checked sample by sample with a derivative term present, then in steady
+    saturation, where the equation's fixed point is the continuous
+    back-calculation's ``v - u_lim = ki e Tt``.
+    """
+    kp, ki, kd, t, tt, high = 2.0, 4.0, 0.1, 0.01, 0.5, 1.2
+    pid = PID(kp=kp, ki=ki, kd=kd, output_max=high, sample_time=t,
+              tracking_time_constant=tt)
+    k = t / tt
+    integral, y_prev = 0.0, None
+    for y in (0.0, 0.02, 0.05, 0.04, 0.08):
+        command = pid.update(1.0, y)
+        p, e = kp * (1.0 - y), 1.0 - y
+        d = 0.0 if y_prev is None else kd * (-(y - y_prev)) / t
+        integral = (integral + ki * t * e + k * (high - p - d)) / (1.0 + k)
+        assert pid.saturated and command == high
+        assert pid.integral == pytest.approx(integral, rel=1e-12, abs=1e-15)
+        assert pid.integral != pytest.approx(high - p - d)  # not the Tt = 0 branch
+        y_prev = y
+    for _ in range(3000):  # 60 Tt at a constant error e = 1 - 0.08
+        pid.update(1.0, 0.08)
+    e = 0.92
+    v = kp * e + pid.integral
+    assert v - high == pytest.approx(ki * e * tt, rel=1e-9)
+
+
 def test_saturation_flag_and_limits():
     """The command stays within the limits and ``saturated`` says when it was clamped."""
     pid = PID(kp=10.0, output_min=-1.0, output_max=2.0, sample_time=0.1)

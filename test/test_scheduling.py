@@ -304,3 +304,12 @@ def test_health_levels():
     assert level == WARN and '0.940' in message
     assert assess(RUNNING, window=Window(0.94, 0, 0), window_running=False)[0] == OK
     assert assess(PAUSED, window=Window(0.0, 0, 0), window_running=True)[0] == OK
+
+
+@pytest.mark.parametrize('rtf, level', [(0.951, OK), (1.049, OK), (0.949, WARN), (1.051, WARN)])
+def test_real_time_factor_warning_is_more_than_5_percent_off_1_either_way(rtf, level):
+    """4.9 % off 1 (slow or fast) is fine; 5.1 % off 1 either way warns."""
+    got, message = assess(RUNNING, window=Window(rtf, 0, 0), window_running=True)
+    assert got == level, message
+    if level == WARN:
+        assert f'{rtf:.3f}' in message and '5%' in message

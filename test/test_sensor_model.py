@@ -209,6 +209,52 @@ def test_order_gain_bias_quantization_limits():
     assert model.sample(1.3) == 2.6
 
 
+def test_order_lag_before_bias():
+    """The bias is added after the lag and gain: it is neither lagged nor scaled."""
+    model = SensorModel(gain=2.0, time_constant=1.0, bias=0.5, sample_time=0.1)
+    y = _step_response(model, 10)
+    t = 0.1 * np.arange(11)
+    np.testing.assert_allclose(y, 2.0 * (1.0 - np.exp(-t)) + 0.5, atol=1e-12)
+
+
+def test_order_noise_before_quantization():
+    """
+    Noise is added before quantization: every measurement is a multiple of the step.
+
+    (Bias and noise are both added, so their order has no observable effect.)
+    """
+    step = 0.25
+    y = np.array(_run(SensorModel(noise_stddev=0.3, quantization=step, bias=0.1, seed=3),
+                      [0.3] * 200))
+    assert len(set(y)) >= 4  # the noise shows
+    np.testing.assert_array_equal(y / step, np.round(y / step))
+
+
+def test_order_limits_before_delay():
+    """The limits act when the measurement is made, before it enters the delay line."""
+    model = SensorModel(sample_time=0.1, delay=0.2, max_value=10.0)
+    got = _run(model, [5.0, 5.0, 5.0])
+    model.update(max_value=1.0)
+    got += _run(model, [5.0, 5.0, 5.0])
+    # the two measurements in the line were made under the old limit
+    assert got == [None, None, 5.0, 5.0, 5.0, 1.0]
+
+
+def test_order_delay_before_dropout():
+    """Dropout acts on what would be reported: after the delay line, not before."""
+    almost_surely = 1.0 - 1e-12
+    model = SensorModel(sample_time=0.1, delay=0.2, seed=0)
+    assert _run(model, [1.0, 2.0, 3.0, 4.0]) == [None, None, 1.0, 2.0]
+    model.update(dropout_probability=almost_surely)
+    assert model.sample(5.0) is None  # the measurement 3.0, made before the change, is lost
+    assert model.dropped == 1
+    filling = SensorModel(sample_time=0.1, delay=0.2, seed=0,
+                          dropout_probability=almost_surely)
+    assert _run(filling, [1.0, 2.0]) == [None, None]
+    assert filling.dropped == 0  # nothing was due yet, so nothing was lost
+    assert _run(filling, [3.0, 4.0]) == [None, None] and filling.dropped == 2
+
+
 # -- delay and dropout --------------------------------------------------------
 
 @pytest.mark.parametrize('delay, period, k', [(0.3, 0.1, 3), (0.0, 0.1, 0),
