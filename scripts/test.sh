@@ -9,10 +9,10 @@ set +u
 # shellcheck source=/dev/null
 source "$here/scripts/env.sh"
 set -u
-# A domain of its own for this run, so concurrent runs never hear each other.
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 100) + 1 ))}"
+# test/conftest.py gives the run a ROS domain of its own: the first of 30..232
+# whose /tmp/dynsim_ros_domain_<id>.lock it can flock, held while pytest runs
+# (DYNSIM_TEST_DOMAIN_ID pins one). pytest prints it in its header.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-echo "[test] ROS_DOMAIN_ID=$ROS_DOMAIN_ID"
 cd "$here"
 # examples/hil is the HIL example (a user's controller in the loop); CI runs it too.
 exec python -m pytest -p no:cacheprovider test examples/hil "$@"

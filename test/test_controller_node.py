@@ -15,6 +15,8 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import Float64
 
+pytestmark = pytest.mark.ros
+
 
 @pytest.fixture
 def ros():

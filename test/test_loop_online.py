@@ -46,6 +46,8 @@ from dynsim_ros.loop.scenario import load_scenario
 import numpy as np
 import pytest
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
 TOLERANCE = {'rise_time': 0.05, 'overshoot': 0.5, 'settling_time': 0.5,
              'steady_state_error': 0.3}
 

@@ -7,6 +7,8 @@ import subprocess
 from conftest import installed
 import pytest
 
+pytestmark = pytest.mark.ros
+
 # (executable, misspelt parameter, the parameter the user meant)
 CASES = (
     ('tank_plant', 'aera', 'area'),

@@ -26,6 +26,8 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
+pytestmark = pytest.mark.ros
+
 
 class Harness:
     """A sensor node and a probe node in one private context, spun by the test."""

@@ -14,6 +14,8 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
+pytestmark = pytest.mark.ros
+
 
 @pytest.fixture
 def ros():
