@@ -123,6 +123,12 @@ def test_every_plant_runs_with_defaults(plant, fmus):
     assert len(rows) == 11 and all(len(row) == len(header) for row in rows)
 
 
+def test_default_duration_is_10_s():
+    """Without --duration the run is the README's 10 s: rows at t = 0, 0.5, ..., 10."""
+    _, rows = table(simulate('tank', '--step-size', '0.5').stdout)
+    assert [row[0] for row in rows] == [0.5 * n for n in range(21)]
+
+
 def test_row_count_guards_float_error():
     """0.3 / 0.1 is 2.999...96 in floating point; the run still has 3 frames."""
     _, rows = table(simulate('tank', '--step-size', '0.1', '--duration', '0.3').stdout)
