@@ -263,27 +263,32 @@ def test_runtime_parameter_changes(harness):
 
 
 def test_follows_simulated_time(harness):
-    """With use_sim_time the node samples on /clock: none while it stands still."""
-    period = 0.1
-    h = harness(sample_time=period, use_sim_time=True)
+    """With use_sim_time the node samples on /clock: exactly one per simulated period."""
+    period_ns = 100_000_000
+    h = harness(sample_time=period_ns * 1e-9, use_sim_time=True)
     assert h.spin(10.0, lambda: h.clock.get_subscription_count() > 0)
-    h.set_clock(100.0)
-    h.spin(0.3)
-    h.send(1.0)
-    h.spin(0.3)
-    start = len(h.measurements)
-    h.spin(1.0)
+    t = 100 * 1_000_000_000
+
+    def clock_to(ns):
+        """Publish /clock = ns and wait until the node's clock reads it."""
+        h.set_clock(ns * 1e-9)
+        assert h.spin(5.0, lambda: h.node.get_clock().now().nanoseconds == ns), ns
+
+    h.send(1.0)  # while simulated time is still 0: nothing is due
+    assert h.spin(5.0, lambda: h.node.received == 1)
+    clock_to(t)  # the jump makes the timer's overdue first sample fire once
+    assert h.spin(5.0, lambda: len(h.measurements) == 1)
+    start = 1
+    h.spin(1.0, lambda: len(h.measurements) > start)
     assert len(h.measurements) == start, 'published while simulated time stood still'
-    t = 100.0
-    for _ in range(20):
-        t += period / 2
-        h.set_clock(t)
-        h.spin(0.05)
-    h.spin(0.3)
-    assert 7 <= len(h.measurements) - start <= 12
-    count = len(h.measurements)
-    h.spin(1.0)
-    assert len(h.measurements) == count
+    # 20 half periods: 10 sample times fall due, one at every second step.
+    for k in range(1, 21):
+        clock_to(t + k * period_ns // 2)
+        if k % 2 == 0:
+            assert h.spin(5.0, lambda k=k: len(h.measurements) >= start + k // 2), k
+    h.spin(1.0, lambda: len(h.measurements) > start + 10)
+    assert len(h.measurements) - start == 10
+    assert set(h.measurements[start:]) == {1.0}
 
 
 def _run(*args, timeout=30):

@@ -90,28 +90,27 @@ def test_status_on_diagnostics(ros):
 
 
 def test_follows_simulated_time(ros):
-    """With use_sim_time the profile runs on /clock: nothing while the clock stands still."""
+    """With use_sim_time the profile runs on /clock: one sample per simulated period."""
     executor, node, probe, got = start('signal', use_sim_time=True,
                                        profile='step:-1.0,3.0,0.5', sample_time=0.1)
     clock = probe.create_publisher(Clock, '/clock', 10)
-    sim, last = [0.0], [0.0]
+    half_period = 50_000_000
 
-    def advance():
-        """Publish the next simulated time, 0.02 s on, at most every 5 ms of wall time."""
-        if time.monotonic() - last[0] < 0.005:
-            return
-        last[0] = time.monotonic()
-        sim[0] += 0.02
-        sec = int(sim[0])
-        clock.publish(Clock(clock=Time(sec=sec, nanosec=int(round((sim[0] - sec) * 1e9)))))
+    def clock_to(ns):
+        """Publish /clock = ns and wait until the node's clock reads it."""
+        clock.publish(Clock(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
+        assert spin_until(executor, lambda: node.get_clock().now().nanoseconds == ns), ns
+
     try:
-        assert spin_until(executor, lambda: got.count(3.0) >= 3, every=advance)
-        assert got[0] == -1.0 and set(got) == {-1.0, 3.0}
-        # One sample per 0.1 s of simulated time: about 5 at -1 before sim time 0.5.
-        assert 3 <= got.index(3.0) <= 6
-        n = len(got)
-        spin_until(executor, lambda: False, timeout=0.5)  # the clock stands still
-        assert len(got) == n
+        assert spin_until(executor, lambda: clock.get_subscription_count() > 0)
+        # The profile starts at simulated time 0; sample k is due at k * 0.1 s.
+        for k in range(1, 21):
+            clock_to(k * half_period)
+            if k % 2 == 0:
+                assert spin_until(executor, lambda k=k: len(got) >= k // 2), k
+        spin_until(executor, lambda: len(got) > 10, timeout=1.0)  # the clock stands still
+        # 0.1 .. 0.4 s before the step, 0.5 .. 1.0 s from it on.
+        assert got == [-1.0] * 4 + [3.0] * 6
     finally:
         executor.shutdown()
         node.destroy_node()
