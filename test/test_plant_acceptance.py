@@ -57,6 +57,9 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 #: The node's default frame period [s] and [ns] (the presets do not change it).
 H = 0.01
+#: Real-time instances catch up stalls of up to 1 s (a loaded machine) instead of
+#: slipping, so their stamps stay gap-free.
+CATCH_UP = ('-p', 'max_catch_up_frames:=100')
 H_NS = 10_000_000
 
 #: The diagnostics keys the node documents (plus three per input).
@@ -251,7 +254,7 @@ class Instance:
         self.param_client = AsyncParameterClient(node, self.fqn)
 
     def on_diagnostics(self, msg, arrival):
-        """Keep this plant's diagnostics statuses with their arrival times."""
+        """Keep this plant's diagnostics statuses with a time for each (``arrival``, s)."""
         for status in msg.status:
             if status.name == f'{self.fqn}: plant':
                 self.diagnostics.append((arrival, status))
@@ -330,8 +333,8 @@ class Case:
     def __init__(self, shell, index):
         (self.config, self.plant, self.name, value, self.change,
          self.invalid) = PRESETS[index]
-        self.root = Instance(shell, self.plant, self.config, '/')
-        self.cell = Instance(shell, self.plant, self.config, '/cell1')
+        self.root = Instance(shell, self.plant, self.config, '/', CATCH_UP)
+        self.cell = Instance(shell, self.plant, self.config, '/cell1', CATCH_UP)
         self.pair = (self.root, self.cell)
         self.steps = {self.root: 0.6 * value, self.cell: value}
         # SIGINT and SIGTERM, root and /cell1 swapping them from one preset to the next.
@@ -356,9 +359,11 @@ def test_preset_in_real_time_root_and_namespace(shell, tmp_path, index):
     would share ``/state``, ``/reset`` and ``/pause``.
     """
     insts, runs, sim_errors = [], {}, {}
+    # The plants' diagnostics stamps (their system clock at publishing), not when the
+    # busy test executor got to them, time the diagnostics period.
     diag_sub = shell.node.create_subscription(
         DiagnosticArray, '/diagnostics',
-        lambda m: [i.on_diagnostics(m, time.monotonic()) for i in insts], 10)
+        lambda m: [i.on_diagnostics(m, stamp_ns(m.header.stamp) * 1e-9) for i in insts], 10)
     try:
         case = Case(shell, index)
         insts.extend(case.pair)
@@ -368,7 +373,9 @@ def test_preset_in_real_time_root_and_namespace(shell, tmp_path, index):
         shell.spin_for(0.1)
         for inst in insts:
             inst.publish(case.name, case.steps[inst])
-        shell.spin_for(0.25)
+        # Wait for the step in the frames, and five more frames after it.
+        shell.spin_until(lambda: all(_frames_after_step(i, case) >= 5 for i in insts),
+                         what='frames with the step')
         for inst in insts:
             for sample in case.bad:
                 inst.publish(case.name, sample)
@@ -379,7 +386,8 @@ def test_preset_in_real_time_root_and_namespace(shell, tmp_path, index):
                    for i in insts]
         for result in shell.wait(futures, 'set_parameters'):
             assert result.results[0].successful, result.results[0].reason
-        shell.spin_for(0.2)
+        shell.spin_until(lambda: all(locate(i, case.name, case.steps[i])[1] is not None
+                                     for i in insts), what='frames with the change')
         # Invalid ones: refused with a reason naming parameter, value and what is allowed.
         for pname, pvalue in case.invalid:
             futures = [i.param_client.set_parameters([Parameter(pname, value=pvalue)])
@@ -402,7 +410,7 @@ def test_preset_in_real_time_root_and_namespace(shell, tmp_path, index):
         # ros2 service call pause true / false.
         _all_succeed(shell, [i.pause_client.call_async(SetBool.Request(data=True))
                              for i in insts], 'pause')
-        shell.spin_for(0.1)
+        _drain(shell, insts)
         counts = {i: (len(i.states), {n: len(v) for n, v in i.values.items()}) for i in insts}
         paused_at = time.time()
         # The frames of the step and of the change are known now: simulate meanwhile.
@@ -425,6 +433,8 @@ def test_preset_in_real_time_root_and_namespace(shell, tmp_path, index):
         _all_succeed(shell, [i.reset_client.call_async(Trigger.Request()) for i in insts],
                      'reset')
         reset_at = time.time()
+        shell.spin_until(lambda: all(len(segments(i.states)) >= 4 for i in insts),
+                         what='frames after the reset')
         # Diagnostics at about 1 Hz, with the rejected samples counted.
         key, count = f'input_rejected.{case.name}', str(len(case.bad))
         shell.spin_until(lambda: all(
@@ -451,6 +461,28 @@ def test_preset_in_real_time_root_and_namespace(shell, tmp_path, index):
         assert proc.returncode == 0, sim_errors[inst]
         check_against_simulate(inst, job, j, read_csv(path), counts[inst])
         check_diagnostics(inst, case.name, len(case.bad))
+
+
+def _frames_after_step(inst, case):
+    """Return how many frames after the reset followed the step's first one (-1: none yet)."""
+    k, _ = locate(inst, case.name, case.steps[inst])
+    if k is None:
+        return -1
+    return len(segments(inst.states)[1]) - 1 - k
+
+
+def _drain(shell, insts, quiet=0.5, timeout=10.0):
+    """Spin until no instance has received a state for ``quiet`` s (the in-flight ones)."""
+    deadline = time.monotonic() + timeout
+    last, since = None, time.monotonic()
+    while True:
+        counts = [len(i.states) for i in insts]
+        if counts != last:
+            last, since = counts, time.monotonic()
+        elif time.monotonic() - since >= quiet:
+            return
+        assert time.monotonic() < deadline, 'states kept arriving after the pause'
+        shell.executor.spin_once(timeout_sec=0.01)
 
 
 def locate(inst, name, step):

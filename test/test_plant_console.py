@@ -209,8 +209,10 @@ def test_unstable_step_runs_when_allowed():
     """With allow_unstable the same configuration starts (and warns)."""
     proc = start('tank_plant', '-p', 'resistance:=0.01', '-p', 'integrator:=euler',
                  '-p', 'step_size:=0.1', '-p', 'allow_unstable:=true')
+    client = Client('', 'console_unstable_client')
     try:
-        time.sleep(2.0)
+        client.spin_until(lambda: client.states or proc.poll() is not None,
+                          what='the plant to publish')
         assert proc.poll() is None
         code, err = stop(proc)
         assert code == 0 and 'unstable' in err, err
@@ -218,6 +220,7 @@ def test_unstable_step_runs_when_allowed():
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
+        client.close()
 
 
 def test_namespaced_instances_side_by_side():

@@ -1,8 +1,11 @@
 """
 The plant in real time: 100 Hz frames locked to the clock, slips, pause without burst.
 
-``tank_plant`` runs as a subprocess on the system clock.  The bounds are
-loose (2 %): the machine is shared and has two cores.
+``tank_plant`` runs as a subprocess on the system clock.  What is timed
+comes from the plant (its frame stamps and diagnostics), not from when the
+test's executor got to a message; the real-time factor is held to the
+product's own rule (``RTF_TOLERANCE``, 5 %), and the test waits for events
+with deadlines rather than sleeping, so the checks hold on a loaded machine.
 """
 
 import os
@@ -12,6 +15,7 @@ import time
 
 from conftest import installed
 from diagnostic_msgs.msg import DiagnosticArray
+from dynsim_ros.runtime.plant_health import RTF_TOLERANCE
 from plant_harness import spin_for, spin_until, stamp_ns
 import pytest
 import rclpy
@@ -34,13 +38,13 @@ def ros():
 
 
 class Listener:
-    """Collect the plant's states (with arrival times) and diagnostics."""
+    """Collect the plant's states and diagnostics."""
 
     def __init__(self, ns):
         self.node = Node('realtime_listener')
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
-        self.states, self.arrivals, self.diagnostics = [], [], []
+        self.states, self.diagnostics = [], []
         self.subs = [
             self.node.create_subscription(JointState, f'{ns}/state', self._on_state, 100),
             self.node.create_subscription(DiagnosticArray, '/diagnostics',
@@ -49,9 +53,8 @@ class Listener:
         self.fqn = f'{ns}/tank'
 
     def _on_state(self, msg):
-        """Keep a state and when it arrived."""
+        """Keep a state."""
         self.states.append(msg)
-        self.arrivals.append(time.time())
 
     def _on_diagnostics(self, msg):
         """Keep the plant's diagnostics as dicts."""
@@ -104,26 +107,33 @@ def plant(request):
         listener.close()
 
 
+def _latest_stamp(listener):
+    """Return the newest state stamp received [s]."""
+    return stamp_ns(listener.states[-1].header.stamp) * 1e-9
+
+
 def test_frames_locked_to_the_clock(plant):
-    """Evenly stamped, gap-free, as many frames as wall time allows, RTF 1."""
+    """Evenly stamped, gap-free, keeping pace with the system clock, RTF 1 within 5 %."""
     _, listener = plant
     first = len(listener.states)
-    listener.spin_for(4.0)
+    start = time.time()
+    listener.spin_until(lambda: _latest_stamp(listener) >= start + 4.0, timeout=20.0,
+                        what='4 s of frames')
+    end = time.time()
     states = listener.states[first:]
-    arrivals = listener.arrivals[first:]
     stamps = [stamp_ns(m.header.stamp) for m in states]
     gaps = sorted({b - a for a, b in zip(stamps, stamps[1:])})
     assert gaps == [H_NS], f'stamp spacing not exactly 10 ms: {gaps[:5]} ... {gaps[-5:]}'
-    wall = arrivals[-1] - arrivals[0]
-    frames = len(states) - 1
-    assert abs(frames * 0.01 - wall) < 0.02 * wall, (frames, wall)
-    # The stamps follow the clock they are taken from (the system clock).
-    assert abs((stamps[-1] - stamps[0]) * 1e-9 - wall) < 0.02 * wall
-    assert abs(stamps[-1] * 1e-9 - arrivals[-1]) < 0.2
+    # Gap-free, so the frames run are the stamp span / 10 ms.  The stamps follow the
+    # system clock: none is in the future, and the newest one keeps within half a
+    # second of now (the frames due in 4 s of wall time were all run).
+    assert stamps[-1] * 1e-9 <= end
+    assert stamps[-1] * 1e-9 >= end - 0.5
+    assert stamps[0] * 1e-9 <= start + 0.5
     listener.spin_until(lambda: len(listener.diagnostics) >= 3, what='diagnostics')
     level, message, values = listener.diagnostics[-1]
     rtf = float(values['real_time_factor'])
-    assert abs(rtf - 1.0) < 0.02, (rtf, message)
+    assert abs(rtf - 1.0) <= RTF_TOLERANCE, (rtf, message)
     assert values['slips'] == '0' and values['mode'] == 'running'
     assert float(values['lateness_p50']) < 0.01
     assert int(values['frames_run']) > 250
@@ -134,15 +144,14 @@ def test_stall_slips_instead_of_bursting(plant):
     """A 0.6 s stall (SIGSTOP) with max_catch_up_frames 10: a slip, no 60-frame burst."""
     proc, listener = plant
     listener.spin_until(lambda: len(listener.diagnostics) >= 1, what='diagnostics')
-    listener.spin_for(0.3)
     slipped_before = int(listener.diagnostics[-1][2]['slipped_frames'])
     before = len(listener.states)
     stall = time.time()
     os.kill(proc.pid, signal.SIGSTOP)
-    time.sleep(0.6)
+    time.sleep(0.6)  # the stall itself, not a wait for anything
     stalled = time.time()
     os.kill(proc.pid, signal.SIGCONT)
-    listener.spin_for(1.5)
+    listener.spin_until(lambda: _latest_stamp(listener) >= stalled + 1.0, what='frames again')
     stamps = [stamp_ns(m.header.stamp) for m in listener.states[before - 1:]]
     jumps = [b - a for a, b in zip(stamps, stamps[1:]) if b - a != H_NS]
     # The stall shows as one jump of whole frames (the grid keeps its phase);
@@ -163,21 +172,22 @@ def test_stall_slips_instead_of_bursting(plant):
 
 
 def test_pause_resume_without_burst(plant):
-    """Paused 0.7 s: no frames; resumed: frames at once from now, no catch-up burst."""
+    """Paused 0.7 s: no frame stamped in the pause; resumed: frames from now on, no burst."""
     _, listener = plant
     listener.spin_until(listener.pause.service_is_ready, what='the pause service')
     future = listener.pause.call_async(SetBool.Request(data=True))
     listener.spin_until(future.done, what='pause')
-    listener.spin_for(0.1)
-    paused = len(listener.states)
-    listener.spin_for(0.7)
-    assert len(listener.states) == paused
+    paused_at = time.time()  # the plant has paused by now
+    listener.spin_for(0.7)  # the pause itself, not a wait for anything
     resumed = time.time()
     future = listener.pause.call_async(SetBool.Request(data=False))
     listener.spin_until(future.done, what='resume')
-    listener.spin_for(0.3)
-    stamps = [stamp_ns(m.header.stamp) for m in listener.states[paused:]]
-    assert abs(stamps[0] * 1e-9 - resumed) < 0.1
-    assert all(b - a == H_NS for a, b in zip(stamps, stamps[1:]))
-    # 0.3 s at 100 Hz is about 30 frames; a catch-up of the pause would be 100.
-    assert 20 <= len(stamps) <= 40, len(stamps)
+    listener.spin_until(lambda: _latest_stamp(listener) >= resumed + 0.3, what='0.3 s of frames')
+    stamps = [stamp_ns(m.header.stamp) for m in listener.states]
+    # No frame is stamped inside the pause: a catch-up burst would stamp the
+    # 70 frames that were due in it.
+    assert not [s for s in stamps if paused_at < s * 1e-9 < resumed], 'frames in the pause'
+    after = [s for s in stamps if s * 1e-9 >= resumed]
+    # Resumed at once (within 0.1 s of the request) and evenly from there.
+    assert after[0] * 1e-9 - resumed < 0.1
+    assert all(b - a == H_NS for a, b in zip(after, after[1:]))
