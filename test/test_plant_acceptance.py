@@ -386,8 +386,8 @@ def test_preset_in_real_time_root_and_namespace(shell, tmp_path, index):
                    for i in insts]
         for result in shell.wait(futures, 'set_parameters'):
             assert result.results[0].successful, result.results[0].reason
-        shell.spin_until(lambda: all(locate(i, case.name, case.steps[i])[1] is not None
-                                     for i in insts), what='frames with the change')
+        shell.spin_until(lambda: all(_frames_after_change(i, case) >= 6 for i in insts),
+                         what='frames with the change')
         # Invalid ones: refused with a reason naming parameter, value and what is allowed.
         for pname, pvalue in case.invalid:
             futures = [i.param_client.set_parameters([Parameter(pname, value=pvalue)])
@@ -469,6 +469,14 @@ def _frames_after_step(inst, case):
     if k is None:
         return -1
     return len(segments(inst.states)[1]) - 1 - k
+
+
+def _frames_after_change(inst, case):
+    """Return how many frames after the reset had the change (0: none yet)."""
+    _, j = locate(inst, case.name, case.steps[inst])
+    if j is None:
+        return 0
+    return len(segments(inst.states)[1]) - j
 
 
 def _drain(shell, insts, quiet=0.5, timeout=10.0):

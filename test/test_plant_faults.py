@@ -8,6 +8,7 @@ integrated with ``zoh`` and held inputs is exact,
 """
 
 import math
+import time
 
 from plant_harness import Harness, T0
 import pytest
@@ -197,14 +198,21 @@ def test_divergence_faults_until_reset():
     try:
         harness.frame(T0)
         harness.set_clock(T0 + 300 * 10_000_000)  # 300 frames due at once
-        harness.spin_for(0.2)
+        # Wait for the fault's status, then until the frames published before it (state
+        # and y) have all arrived: nothing new for half a second.
+        harness.spin_until(lambda: any(s.level[0] == 2 for s in harness.diagnostics),
+                           what='the fault in diagnostics')
+        last, quiet = -1, time.monotonic()
+        while time.monotonic() - quiet < 0.5:
+            now = (len(harness.states), len(harness.values['y']))
+            if now != last:
+                last, quiet = now, time.monotonic()
+            harness.spin_for(0.01)
+        level, message, values = latest_diagnostics(harness)
         published = len(harness.states)
+        assert len(harness.values['y']) == published
         assert 50 < published < 300
         assert all(math.isfinite(p[0]) for p in harness.positions())
-        # Each frame's output follows its state on another topic: wait for the last one.
-        harness.spin_until(lambda: len(harness.values['y']) == published,
-                           what='the output of every published frame')
-        level, message, values = latest_diagnostics(harness)
         assert level == 2 and 'not finite' in message and values['mode'] == 'fault'
         harness.set_clock(T0 + 400 * 10_000_000)
         harness.spin_for(0.2)
