@@ -110,6 +110,8 @@ def test_setpoint_scenario_online_matches_offline(name, duration, spec, tmp_path
     scenario = _load(name, tmp_path, duration)
     trace, health = online.run(scenario)
     _assert_healthy(health, scenario)
+    # The envelope below assumes the hops stayed within the transport model: check it first.
+    _assert_latency_within_model(health)
     metrics = evaluate(scenario, trace).metrics
     for key, limit in spec.items():
         assert metrics[key] < limit, (key, metrics[key])
@@ -123,7 +125,6 @@ def test_setpoint_scenario_online_matches_offline(name, duration, spec, tmp_path
     for series, role in ((trace.measurement, 'sensor'), (trace.command, 'controller')):
         count = len(series.between(t0, t0 + duration))
         assert count >= 0.95 * duration / scenario.sample_time(role)
-    _assert_latency_within_model(health)
 
 
 def test_table_online_cuts_the_peak_as_offline(tmp_path):
