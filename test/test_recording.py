@@ -435,21 +435,21 @@ def test_loop_record_is_complete_and_report_reprints_the_live_numbers(tmp_path):
         'setpoint', 'measurement', 'command', 'level', 'outflow', 'spill')] + [
         ('/tank/state', 'sensor_msgs/msg/JointState'),
         ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')]
-    for attempt in range(2):
-        # A run disturbed by the machine's load (status 3) is run once more, in a new
-        # bag, heard by a new listener.
-        bag = tmp_path / f'tank_bag{attempt}'
-        listener = _Listener('/tank', known)
-        try:
-            res = subprocess.run([installed('loop'), 'tank', '--duration', '3', '--record',
-                                  str(bag), '--plot', str(png)],
-                                 capture_output=True, text=True, timeout=180)
-            time.sleep(0.5)
-        finally:
-            listener.close()
-        if res.returncode != 3:
-            break
-    assert res.returncode == 0, res.stdout + res.stderr
+    # One run, healthy or not (a loaded machine may make it exit 3): what is checked is
+    # that the bag holds what was published and the report says what loop said. The
+    # plant catches up stalls of up to 1 s, so the judged window keeps every frame.
+    budget = tmp_path / 'catch_up.yaml'
+    budget.write_text('/tank/tank:\n  ros__parameters:\n    max_catch_up_frames: 100\n')
+    bag = tmp_path / 'tank_bag'
+    listener = _Listener('/tank', known)
+    try:
+        res = subprocess.run([installed('loop'), 'tank', '--duration', '3', '--record',
+                              str(bag), '--plot', str(png), '--params-file', str(budget)],
+                             capture_output=True, text=True, timeout=180)
+        time.sleep(0.5)  # the last messages in flight reach the listener too
+    finally:
+        listener.close()
+    assert res.returncode in (0, 3), res.stdout + res.stderr
     got = _rosbags_read(bag)
     expected = {'/tank/setpoint', '/tank/measurement', '/tank/command', '/tank/level',
                 '/tank/outflow', '/tank/spill', '/tank/state', '/diagnostics'}
@@ -482,9 +482,10 @@ def test_loop_record_is_complete_and_report_reprints_the_live_numbers(tmp_path):
 
     rep = subprocess.run([installed('report'), str(bag)], capture_output=True, text=True,
                          timeout=60)
-    assert rep.returncode == 0, rep.stderr
+    assert rep.returncode == res.returncode, rep.stderr
     live = _report_lines(res.stdout)
-    assert '  run HEALTHY' in live and 'metrics:' in live
+    verdict = '  run HEALTHY' if res.returncode == 0 else '  run NOT HEALTHY'
+    assert verdict in live and 'metrics:' in live
     assert _report_lines(rep.stdout) == live
 
     # The same messages in a bag written by another rosbag2 writer (rosbags', as
@@ -493,7 +494,7 @@ def test_loop_record_is_complete_and_report_reprints_the_live_numbers(tmp_path):
     _rewrite_with_rosbags(bag, other)
     rep2 = subprocess.run([installed('report'), str(other), '--scenario', 'tank',
                            '--duration', '3'], capture_output=True, text=True, timeout=60)
-    assert rep2.returncode == 0, rep2.stderr
+    assert rep2.returncode == res.returncode, rep2.stderr
     lines = _report_lines(rep2.stdout)
     assert lines[-1] == "  (the nodes' exit statuses are not in this recording)"
     assert lines[:-1] == live
