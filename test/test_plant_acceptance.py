@@ -426,13 +426,17 @@ def test_preset_in_real_time_root_and_namespace(shell, tmp_path, index):
         shell.spin_for(0.3)
         for inst in insts:
             assert len(inst.states) == counts[inst][0], f'{inst.fqn} published while paused'
+        # resumed_at and reset_at are when the requests went out: the plant acts on them
+        # at once, however late the busy test executor gets to the responses.
+        resumed_at = time.time()
         _all_succeed(shell, [i.pause_client.call_async(SetBool.Request(data=False))
                              for i in insts], 'resume')
-        resumed_at = time.time()
-        shell.spin_for(0.2)
+        shell.spin_until(lambda: all(len(segments(i.states)) >= 3
+                                     and len(segments(i.states)[2]) >= 20 for i in insts),
+                         what='frames after the resume')
+        reset_at = time.time()
         _all_succeed(shell, [i.reset_client.call_async(Trigger.Request()) for i in insts],
                      'reset')
-        reset_at = time.time()
         shell.spin_until(lambda: all(len(segments(i.states)) >= 4 for i in insts),
                          what='frames after the reset')
         # Diagnostics at about 1 Hz, with the rejected samples counted.

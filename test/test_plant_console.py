@@ -124,9 +124,9 @@ def test_tank_plant_with_config_and_namespace():
         count = len(client.states)
         response = client.call(client.reset, Trigger.Request())
         assert response.success
-        client.spin_until(lambda: len(client.states) > count + 2, what='states after reset')
-        after = [m for m in client.states[count:] if m.position[0] == 0.0]
-        assert after, 'no empty tank after reset'
+        # States in flight from before the reset may come first: wait for the reset frame.
+        client.spin_until(lambda: any(m.position[0] == 0.0 for m in client.states[count:]),
+                          what='the empty tank after reset')
 
         assert client.call(client.pause, SetBool.Request(data=True)).success
         client.spin_for(0.2)
