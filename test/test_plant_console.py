@@ -186,7 +186,8 @@ def test_sigterm_exits_cleanly(executable):
     (['-p', 'input_policy:=subframe'], ['subframe', 'rk4']),
     (['-p', 'aera:=1.0'], ["'aera'", 'unknown', 'area']),
     (['-p', 'failsafe_inputs:=[1.0, 2.0]'], ["'failsafe_inputs'", 'one value per input']),
-    (['-p', 'failsafe_inputs:=[-1.0]'], ["'failsafe_inputs'", '[0, inf]']),
+    # the tank's inflow range is [0, max_inflow], max_inflow 10 m^3/s by default
+    (['-p', 'failsafe_inputs:=[-1.0]'], ["'failsafe_inputs'", 'inflow: [0, 10]']),
     (['-p', 'step_size:=0.0'], ["'step_size'", '>= 0.0001']),
     (['-p', 'max_catch_up_frames:=0'], ["'max_catch_up_frames'", '>= 1']),
     (['-p', 'resistance:=0.01', '-p', 'integrator:=euler', '-p', 'step_size:=0.1'],
