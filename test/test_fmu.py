@@ -9,6 +9,7 @@ from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.signals import Signal
 from dynsim_ros.numerics.simulation import Simulation
 from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.settings.plant_setup import open_loop_setup
 import numpy as np
 import pytest
 
@@ -21,6 +22,13 @@ def _inputs():
     return {'inflow': Signal(INFLOW)}
 
 
+def _run(plant, values, integrator, policy, step, duration, inputs):
+    """Return ``open_loop.run`` of the plant set up with these node settings."""
+    setup = open_loop_setup(plant, {**values, 'integrator': integrator, 'input_policy': policy,
+                                    'step_size': step}, inputs)
+    return run(setup, duration)
+
+
 @pytest.mark.parametrize('variant', ['tank_me', 'tank3_me'])  # FMI 2.0, 3.0
 @pytest.mark.parametrize('integrator, policy', [
     ('rk4', 'exact'), ('rk4', 'hold'), ('euler', 'hold'), ('rk2_heun', 'exact'),
@@ -29,10 +37,9 @@ def _inputs():
 def test_model_exchange_tank_equals_builtin_tank_frame_for_frame(fmus, variant, integrator,
                                                                  policy):
     values = {'area': 1.5, 'resistance': 900.0, 'initial_level': 0.7}
-    fmu = FMUModel(fmu_path=fmus[variant], **values)
-    tank = Tank(**values)
-    t_f, x_f, y_f = run(fmu, integrator, policy, 0.02, 6.0, _inputs())
-    t_b, x_b, y_b = run(tank, integrator, policy, 0.02, 6.0, _inputs())
+    fmu = {'fmu_path': fmus[variant], **values}
+    t_f, x_f, y_f = _run('fmu', fmu, integrator, policy, 0.02, 6.0, _inputs())
+    t_b, x_b, y_b = _run('tank', values, integrator, policy, 0.02, 6.0, _inputs())
     assert len(t_f) == 301
     assert np.array_equal(t_f, t_b)
     assert np.max(np.abs(x_f - x_b)) <= TOL
@@ -88,10 +95,10 @@ def test_names_map_to_ros_names_by_the_documented_rule(fmus):
 
 
 def test_a_step_event_at_run_time_is_an_error_not_integrated_across(fmus):
-    fmu = FMUModel(fmu_path=fmus['step_event'])  # asks for event mode above 1.25 m
+    fmu = {'fmu_path': fmus['step_event']}  # asks for event mode above 1.25 m
     with pytest.raises(ValueError, match='enter event mode'):
-        run(fmu, 'rk4', 'hold', 1.0, 200.0, {'inflow': Signal('const:0.01')})
-    t, x, _ = run(fmu, 'rk4', 'hold', 1.0, 20.0, {'inflow': Signal('const:0.0')})
+        _run('fmu', fmu, 'rk4', 'hold', 1.0, 200.0, {'inflow': Signal('const:0.01')})
+    t, x, _ = _run('fmu', fmu, 'rk4', 'hold', 1.0, 20.0, {'inflow': Signal('const:0.0')})
     assert len(t) == 21 and x[-1, 0] < 1.2192  # draining: no event
 
 
@@ -149,12 +156,15 @@ def test_cosimulation_fmu_steps_itself_once_per_frame(fmus, variant):
     assert fmu.output_names == ('level', 'outflow', 'spill')
     assert [p.name for p in fmu.parameters if p.read_only] == ['fmu_path', 'initial_level']
     # Its doStep is the exact solution for a held inflow: as zoh on the tank.
-    t_c, _, y_c = run(fmu, 'fmu_cosimulation', 'hold', 0.05, 8.0, _inputs())
-    _, _, y_z = run(Tank(area=1.5), 'zoh', 'hold', 0.05, 8.0, _inputs())
+    setup = open_loop_setup('fmu', {'fmu_path': fmus[variant], 'area': 1.5,
+                                    'integrator': 'fmu_cosimulation', 'input_policy': 'hold',
+                                    'step_size': 0.05}, _inputs())
+    t_c, _, y_c = run(setup, 8.0)
+    _, _, y_z = _run('tank', {'area': 1.5}, 'zoh', 'hold', 0.05, 8.0, _inputs())
     assert len(t_c) == 161
     assert np.max(np.abs(y_c - y_z)) <= TOL
     # A second run starts again from the initial level (the FMU is reset).
-    assert np.array_equal(run(fmu, 'fmu_cosimulation', 'hold', 0.05, 8.0, _inputs())[2], y_c)
+    assert np.array_equal(run(setup, 8.0)[2], y_c)
     assert check_step(fmu, 'fmu_cosimulation', 0.05).stable
 
 
@@ -176,10 +186,11 @@ def test_the_stop_time_ends_a_run_at_its_last_frame(fmus, variant, integrator):
     stopping = FMUModel(fmu_path=fmus[variant + '_stop'])
     assert stopping.stop_time == 0.5
     assert FMUModel(fmu_path=fmus[variant]).stop_time is None
-    t, x, y = run(stopping, integrator, 'hold', 0.03, 2.0, _inputs())
+    t, x, y = _run('fmu', {'fmu_path': fmus[variant + '_stop']}, integrator, 'hold', 0.03,
+                   2.0, _inputs())
     assert t[-1] == pytest.approx(0.48) and len(t) == 17  # 16 * 0.03 <= 0.5 < 17 * 0.03
-    t_free, x_free, y_free = run(FMUModel(fmu_path=fmus[variant]), integrator, 'hold', 0.03,
-                                 2.0, _inputs())
+    t_free, x_free, y_free = _run('fmu', {'fmu_path': fmus[variant]}, integrator, 'hold', 0.03,
+                                  2.0, _inputs())
     assert len(t_free) == 67
     assert np.array_equal(y, y_free[:17]) and np.array_equal(x, x_free[:17])
     sim = Simulation(stopping, make_integrator(integrator), make_policy('hold'), 0.25)

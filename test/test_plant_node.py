@@ -5,12 +5,12 @@ Each plant runs in-process with ``use_sim_time``; the test publishes
 ``/clock`` one frame at a time and changes the inputs only between frames
 (after the clock has passed every sample time of the frame), waiting each
 time until the node has the new value.  The reference is
-:func:`dynsim_ros.numerics.open_loop.run` with the same integrator, step size, policy
-and piecewise-constant input sequence.
+:func:`dynsim_ros.numerics.open_loop.run` of the same plant setup (integrator, step
+size, policy) and piecewise-constant input sequence.
 """
 
-from dynsim_ros.models import make_model
 from dynsim_ros.numerics import open_loop
+from dynsim_ros.settings.plant_setup import open_loop_setup
 import numpy as np
 from plant_harness import drive, Harness, piecewise, T0
 import pytest
@@ -65,9 +65,11 @@ def test_trajectory_equals_offline(plant, params, integrator, policy, h, inputs)
         topics = harness.node.value_topics
         harness.spin_until(lambda: all(len(harness.values[n]) >= FRAMES + 1 for n in topics),
                            what='every value topic')
-        model = make_model(plant, params)
         functions = {name: piecewise(changes, h) for name, changes in inputs.items()}
-        t, states, outputs = open_loop.run(model, integrator, policy, h, FRAMES * h, functions)
+        setup = open_loop_setup(plant, {**params, 'integrator': integrator,
+                                        'input_policy': policy, 'step_size': h}, functions)
+        model = setup.model
+        t, states, outputs = open_loop.run(setup, FRAMES * h)
         h_ns = round(h * 1e9)
         assert harness.stamps() == [T0 + k * h_ns for k in range(FRAMES + 1)]
         got = np.array(harness.positions())

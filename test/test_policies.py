@@ -37,11 +37,14 @@ from dynsim_ros.numerics.integrators import make_integrator
 from dynsim_ros.numerics.open_loop import run
 from dynsim_ros.numerics.policies import make_policy, POLICY_NAMES, PolicyError
 from dynsim_ros.numerics.simulation import Simulation
+from dynsim_ros.settings.plant_setup import open_loop_setup, setup_plant
 import numpy as np
 import pytest
 
 A = B = 1.0
 Y0 = 1.0
+#: The tank of the runs: area 1 m^2, resistance 1 s/m^2, so a = b = 1.
+TANK = {'area': 1.0, 'resistance': 1.0, 'initial_level': Y0}
 U0, U1, W = 2.0, 1.0, 2.0
 DURATION = 4.0
 STEPS = (0.1, 0.05, 0.025, 0.0125)
@@ -58,9 +61,10 @@ def exact(t, phi):
 
 def max_error(integrator, policy, h, phi):
     """Return the largest |simulated - exact| level over a run with step ``h``."""
-    model = Tank(area=1.0, resistance=1.0, initial_level=Y0)
-    t, x, _ = run(model, make_integrator(integrator), policy, h, DURATION,
-                  {'inflow': lambda s: U0 + U1 * math.sin(W * s + phi)})
+    setup = open_loop_setup('tank', {**TANK, 'integrator': integrator, 'input_policy': policy,
+                                     'step_size': h},
+                            {'inflow': lambda s: U0 + U1 * math.sin(W * s + phi)})
+    t, x, _ = run(setup, DURATION)
     return float(np.max(np.abs(x[:, 0] - exact(t, phi))))
 
 
@@ -185,28 +189,43 @@ def test_exact_needs_a_function():
 
 def test_run_rows_and_outputs():
     """``run`` gives N + 1 rows from t = 0, and row n's outputs are g(t_n, x_n, u(t_n))."""
-    model = Tank(area=1.0, resistance=1.0, initial_level=Y0)
+    model = Tank(**TANK)
     inflow = lambda s: 1.0 + s  # noqa: E731
-    t, x, y = run(model, make_integrator('rk4'), 'hold', 0.1, 0.3, {'inflow': inflow})
+    setup = open_loop_setup('tank', {**TANK, 'integrator': 'rk4', 'input_policy': 'hold',
+                                     'step_size': 0.1}, {'inflow': inflow})
+    t, x, y = run(setup, 0.3)
     assert t.tolist() == [0.0, 0.1, 0.2, 0.30000000000000004]
     assert x.shape == (4, 1) and y.shape == (4, 3)
     for n in range(4):
         assert y[n].tolist() == model.g(t[n], x[n], np.array([inflow(t[n])])).tolist()
 
 
+def test_run_without_input_functions_holds_the_failsafe_inputs():
+    """A setup with no known input runs on its failsafe inputs, from t = 0 at every run."""
+    setup = setup_plant('tank', {**TANK, 'initial_level': 0.0, 'integrator': 'zoh',
+                                 'input_policy': 'hold', 'step_size': 0.1,
+                                 'failsafe_inputs': (2.0,)})
+    t, x, _ = run(setup, 1.0)
+    np.testing.assert_allclose(x[:, 0], B * 2.0 * (1.0 - np.exp(-A * t)) / A, rtol=0,
+                               atol=1e-12)  # zoh is exact for a constant input
+    assert run(setup, 1.0)[1].tolist() == x.tolist()
+
+
 def test_run_hold_equals_exact_for_euler():
     """Euler only samples the frame start, so hold and exact give the same numbers."""
-    model = Tank(area=1.0, resistance=1.0, initial_level=Y0)
     inputs = {'inflow': lambda s: U0 + U1 * math.sin(W * s)}
-    _, held, _ = run(model, 'euler', 'hold', 0.1, 1.0, inputs)
-    _, exact_x, _ = run(model, 'euler', 'exact', 0.1, 1.0, inputs)
+    held, exact_x = (run(open_loop_setup('tank', {**TANK, 'integrator': 'euler', 'step_size': 0.1,
+                                                  'input_policy': policy}, inputs), 1.0)[1]
+                     for policy in ('hold', 'exact'))
     assert held.tolist() == exact_x.tolist()
 
 
 def test_run_refuses_unknown_inputs_and_bad_samples():
     """An unknown input name lists the plant's inputs; an out-of-range sample is named."""
-    model = Tank()
+    values = {'integrator': 'rk4', 'step_size': 0.1}
     with pytest.raises(ValueError, match='inflow'):
-        run(model, 'rk4', 'exact', 0.1, 1.0, {'outflow': lambda s: 1.0})
+        open_loop_setup('tank', {**values, 'input_policy': 'exact'}, {'outflow': lambda s: 1.0})
+    setup = open_loop_setup('tank', {**values, 'input_policy': 'hold'},
+                            {'inflow': lambda s: 0.5 - s})
     with pytest.raises(ValueError, match="'inflow' = -0.1.* at t = 0.6 s"):
-        run(model, 'rk4', 'hold', 0.1, 1.0, {'inflow': lambda s: 0.5 - s})
+        run(setup, 1.0)

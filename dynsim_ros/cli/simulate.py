@@ -208,9 +208,10 @@ def prepare(args):
     Returns
     -------
     dict
-        ``model``, ``integrator``, ``policy`` (name), ``step_size``,
-        ``substeps``, ``duration``, ``inputs`` (name -> Signal) and
-        ``warnings`` (texts).
+        ``setup`` (the :class:`~dynsim_ros.settings.plant_setup.PlantSetup`,
+        which :func:`dynsim_ros.numerics.open_loop.run` steps), ``model``,
+        ``integrator``, ``policy`` (name), ``step_size``, ``substeps``,
+        ``duration``, ``inputs`` (name -> Signal) and ``warnings`` (texts).
 
     Raises
     ------
@@ -243,7 +244,7 @@ def prepare(args):
         warnings.append(f"the model stops at its stop time, t = {stop:g} s (an FMU's "
                         'DefaultExperiment stopTime): the run ends there, before the '
                         f'duration {duration:g} s')
-    return {'model': setup.model, 'integrator': setup.integrator,
+    return {'setup': setup, 'model': setup.model, 'integrator': setup.integrator,
             'policy': settings['input_policy'], 'step_size': step, 'duration': duration,
             'inputs': signals, 'warnings': warnings, 'substeps': setup.substeps}
 
@@ -286,9 +287,7 @@ def main(argv=None):
         job = prepare(args)
         for warning in job['warnings']:
             print(f'{PROG}: warning: {one_line(warning)}', file=sys.stderr)
-        times, states, outputs = run(job['model'], job['integrator'], job['policy'],
-                                     job['step_size'], job['duration'], job['inputs'],
-                                     substeps=job['substeps'])
+        times, states, outputs = run(job['setup'], job['duration'])
         stop = _first_nonfinite(times, states)
         if stop is not None:
             print(f'{PROG}: warning: the state is not finite from t = {stop:g} s on '

@@ -1,8 +1,9 @@
 """
 Run a plant offline, as fast as possible, with the objects the plant node uses.
 
-:func:`run` steps a :class:`dynsim_ros.numerics.simulation.Simulation` from ``t = 0``
-to the end and returns every frame.  Inputs are functions of time.  With
+:func:`run` steps the simulation of a plant setup
+(:func:`dynsim_ros.settings.plant_setup.setup_plant`, the recipe of the node)
+from ``t = 0`` to the end and returns every frame.  Inputs are functions of time.  With
 the ``exact`` policy the integrator stages get those functions at their own
 times; with a stream policy (``hold``, ``subframe``, ...) the run does what a
 node's input stream would: at each time the policy samples (``t_n + c h``)
@@ -12,8 +13,6 @@ value received, and the policy builds the stage inputs from those samples.
 
 import math
 
-from dynsim_ros.numerics.policies import make_policy
-from dynsim_ros.numerics.simulation import Simulation
 from dynsim_ros.settings.params import ParameterError
 import numpy as np
 
@@ -140,30 +139,22 @@ def input_function(model, inputs=None):
     return u
 
 
-def run(model, integrator, policy_name, step_size, duration, inputs=None, substeps=1):
+def run(setup, duration):
     """
-    Simulate ``model`` from ``t = 0`` to ``duration``; return every frame.
+    Simulate a plant setup from ``t = 0`` to ``duration``; return every frame.
 
     Parameters
     ----------
-    model : dynsim_ros.models.base.Model
-        The plant (its initial state is the start).
-    integrator : dynsim_ros.numerics.integrators.base.Integrator or str
-        The method, or its name.
-    policy_name : str
-        ``exact`` or a stream policy (``hold``, ``subframe``,
-        ``extrapolate_linear``, ``extrapolate_quadratic``, ``delay``).
-    step_size : float
-        Frame length ``h`` [s].
+    setup : dynsim_ros.settings.plant_setup.PlantSetup
+        The checked plant (:func:`dynsim_ros.settings.plant_setup.setup_plant`,
+        or :func:`~dynsim_ros.settings.plant_setup.open_loop_setup` for input
+        functions): its simulation is stepped from its initial state, with
+        its known input ``setup.inputs`` (``u(t)``), or without one its
+        failsafe inputs throughout; with its substeps, one row per frame.
     duration : float
         End time [s]; the run has the whole frames in it (:func:`frame_count`),
         so it ends at the last ``t_n`` that is not after ``duration``, or
         earlier at the model's stop time (``model.stop_time``).
-    inputs : dict, optional
-        Input name -> callable of time [s]; inputs not given are 0.
-    substeps : int
-        Integration steps per frame, each of ``step_size / substeps``; the
-        result still has one row per frame.
 
     Returns
     -------
@@ -177,23 +168,20 @@ def run(model, integrator, policy_name, step_size, duration, inputs=None, subste
     Raises
     ------
     ValueError
-        For a bad step size, duration, policy, integrator name or input
-        (unknown name, value out of range); :class:`dynsim_ros.numerics.policies.PolicyError`
-        for a policy that cannot serve the method;
-        :class:`dynsim_ros.numerics.integrators.base.IntegratorError` for a method
-        that cannot integrate the model.
+        For a bad duration, or an input value out of its range at run time.
 
     """
-    frames = frame_count(duration, step_size)
-    h = float(step_size)
-    u = input_function(model, inputs)
-    if isinstance(integrator, str):
-        from dynsim_ros.numerics.integrators import make_integrator
-        integrator = make_integrator(integrator)
-    policy = make_policy(policy_name, u if policy_name == 'exact' else None)
-    sim = Simulation(model, integrator, policy, h, substeps=substeps)
+    sim = setup.simulation
+    h = sim.step_size
+    frames = frame_count(duration, h)
+    u = setup.inputs
+    if u is None:
+        u = lambda t, failsafe=setup.failsafe: failsafe  # noqa: E731
+    if sim.n:
+        sim.reset()
     if sim.end_frame is not None:
         frames = min(frames, sim.end_frame)
+    model = sim.model
     times = np.empty(frames + 1)
     states = np.empty((frames + 1, len(model.state_names)))
     outputs = np.empty((frames + 1, len(model.output_names)))

@@ -25,6 +25,7 @@ from dynsim_ros.models import make_model
 from dynsim_ros.numerics.integrators import make_integrator
 from dynsim_ros.numerics.integrators.root_error import plant_root_error
 from dynsim_ros.numerics.integrators.stability import check_step, StabilityError
+from dynsim_ros.numerics.open_loop import input_function
 from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.simulation import Simulation
 from dynsim_ros.settings.params import ParameterError
@@ -198,3 +199,20 @@ def setup_plant(plant, values, inputs=None):
         raise StabilityError(inner_step_message(str(err), step_size, substeps)) from None
     return PlantSetup(plant, model, integrator, policy, simulation, step_size, report,
                       accuracy, failsafe, u0, u, substeps)
+
+
+def open_loop_setup(plant, values, functions=None):
+    """
+    Return :func:`setup_plant` of an open-loop run with known input functions.
+
+    Parameters
+    ----------
+    plant, values
+        As for :func:`setup_plant`.
+    functions : dict, optional
+        Input name -> callable of time [s]; inputs not given are 0
+        (:func:`dynsim_ros.numerics.open_loop.input_function`, which refuses
+        an unknown name).
+
+    """
+    return setup_plant(plant, values, inputs=lambda model: input_function(model, functions))
