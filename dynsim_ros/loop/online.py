@@ -27,7 +27,6 @@ from dynsim_ros.loop.monitor import lacking, MonitorThread
 from dynsim_ros.loop.processes import command_line, executable, NodeProcess, OnlineError
 from dynsim_ros.loop.scenario import NodeLaunch
 from dynsim_ros.loop.traces import Series, Trace
-from dynsim_ros.models import MODELS
 from dynsim_ros.settings import plant as plant_settings
 import numpy as np
 from rclpy.parameter import Parameter
@@ -425,7 +424,7 @@ def _fault_events(scenario, t_step):
 
 def _trace(scenario, records, plan, wall=None):
     """Return the run's :class:`Trace` from the monitor's records."""
-    model_states = _state_names(scenario)
+    model_states = scenario.plant_model().state_names
     lockstep = plan.clock == 'lockstep'
     signals = {key: records[key] for key in ('setpoint', 'measurement', 'command',
                                              'disturbance')}
@@ -460,9 +459,3 @@ def _trace(scenario, records, plan, wall=None):
                               if scenario.disturbance_input else None),
                  note=note, extra=extra)
 
-
-def _state_names(scenario):
-    """Return the plant model's state names for the scenario's parameters."""
-    model = MODELS[scenario.plant](**plant_settings.model_values(
-        scenario.plant, scenario.params['plant']))
-    return tuple(model.state_names)

@@ -16,7 +16,7 @@ import re
 
 from dynsim_ros.control import controller_class
 from dynsim_ros.loop import fault_schedule
-from dynsim_ros.models import MODELS
+from dynsim_ros.models import make_model, MODELS
 from dynsim_ros.numerics.signals import Signal
 from dynsim_ros.sensors.sensor_model import SensorModel
 from dynsim_ros.settings import controller as controller_settings
@@ -202,6 +202,22 @@ class Scenario:
     def unit(self, name):
         """Return the SI unit of a plant state, input or output, or ``''`` if none."""
         return self.units.get(name, '')
+
+    def plant_model(self):
+        """
+        Return a new plant model of the scenario's plant parameters.
+
+        Its names and units may depend on them (an ``lti`` plant's sizes, an
+        ``fmu`` plant's file).
+
+        Raises
+        ------
+        ValueError
+            For a model parameter the plant would refuse.
+
+        """
+        return make_model(self.plant, plant_settings.model_values(self.plant,
+                                                                  self.params['plant']))
 
     def plant_setting(self, key):
         """Return a plant node setting, or its default."""
@@ -599,8 +615,7 @@ def _base(name, path):
 def _check_wiring(scenario):
     """Check the scenario's names against the plant model and its sample times."""
     try:
-        model = MODELS[scenario.plant](**plant_settings.model_values(
-            scenario.plant, scenario.params['plant']))
+        model = scenario.plant_model()
     except ValueError as err:
         raise ScenarioError(f'plant {scenario.plant}: {err}') from None
     inputs = tuple(model.input_names)
