@@ -10,6 +10,7 @@ from dynsim_ros.control.base import COMMON_PARAMETERS, Controller
 from dynsim_ros.control.lead_lag import LeadLag
 from dynsim_ros.control.pid import PID
 from dynsim_ros.control.transfer_function import TransferFunction
+from dynsim_ros.settings.params import lookup
 
 CONTROLLER_TYPES = {cls.name: cls for cls in (PID, LeadLag, TransferFunction)}
 
@@ -27,11 +28,7 @@ def controller_class(type_name):
         For an unknown type; the message lists the valid types.
 
     """
-    try:
-        return CONTROLLER_TYPES[type_name]
-    except (KeyError, TypeError):
-        raise ValueError(f'unknown controller type {type_name!r}; valid types: '
-                         + ', '.join(CONTROLLER_TYPES)) from None
+    return lookup(CONTROLLER_TYPES, type_name, 'controller type', 'types')
 
 
 def make_controller(type, values=None):  # noqa: A002 (the name the node parameter has)

@@ -15,6 +15,7 @@ from dynsim_ros.models.lti import LTI
 from dynsim_ros.models.table import Table
 from dynsim_ros.models.tank import Tank
 from dynsim_ros.models.two_tank import TwoTank
+from dynsim_ros.settings.params import lookup
 
 MODELS = {cls.name: cls for cls in (Tank, TwoTank, Table, AircraftPitch, LTI, FMUModel)}
 
@@ -31,10 +32,7 @@ def model_class(name):
         For an unknown name; the message lists the valid names.
 
     """
-    try:
-        return MODELS[name]
-    except (KeyError, TypeError):
-        raise ValueError(f"unknown plant '{name}'; valid plants: {', '.join(MODELS)}") from None
+    return lookup(MODELS, name, 'plant')
 
 
 def make_model(name, values=None):

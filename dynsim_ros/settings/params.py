@@ -180,3 +180,21 @@ def validate_all(specs, values):
                 name, values[name], 'unknown parameter; known: ' + ', '.join(sorted(known)))
     return {p.name: p.validate(values[p.name]) if p.name in values else p.default
             for p in specs}
+
+
+def lookup(registry, name, what, plural=None):
+    """
+    Return ``registry[name]``: a registry's entry (a class) by its name.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name: ``unknown <what> 'name'; valid <plural>: ...``
+        listing the registry's names (``plural`` defaults to ``what + 's'``).
+
+    """
+    try:
+        return registry[name]
+    except (KeyError, TypeError):
+        raise ValueError(f'unknown {what} {name!r}; valid {plural or what + "s"}: '
+                         + ', '.join(registry)) from None
