@@ -13,9 +13,8 @@ integrator.  A bad argument exits with status 2 and one ``advise: error:`` line.
 import math
 import sys
 
-from dynsim_ros.cli.common import one_line, OneLineParser
+from dynsim_ros.cli.common import one_line, plant_parser
 from dynsim_ros.cli.simulate import resolve_values
-from dynsim_ros.models import MODELS
 from dynsim_ros.numerics.advice import advise, INPUT_BANDWIDTH, TARGET_ERROR
 from dynsim_ros.numerics.integrators.root_error import one_of_each_pair
 from dynsim_ros.numerics.integrators.stability import format_eigenvalue, plant_eigenvalues
@@ -35,18 +34,13 @@ def build_parser():
     """Return the argument parser of ``advise``."""
     step = plant_settings.SPECS['step_size']
     policy = plant_settings.SPECS['input_policy']
-    parser = OneLineParser(
-        prog=PROG, description='Advise an integrator and step size for a dynsim_ros plant '
-        'from the characteristic-root error of each method.',
-        epilog='Exit status: 0 on success, 2 for a bad argument (one error line).')
-    parser.add_argument('plant', metavar='PLANT', choices=tuple(MODELS),
-                        help='one of ' + ', '.join(MODELS))
-    parser.add_argument('--params-file', metavar='FILE',
-                        help='ROS 2 parameters YAML, read as simulate reads it (the block '
-                             'of node PLANT_plant or PLANT); step_size and input_policy in '
-                             'it are defaults, failsafe_inputs sets the operating point')
-    parser.add_argument('--set', metavar='NAME=VALUE', action='append', default=[],
-                        help='override one parameter, VALUE in YAML; repeatable')
+    parser = plant_parser(
+        PROG, 'Advise an integrator and step size for a dynsim_ros plant from the '
+        'characteristic-root error of each method.',
+        params_help='ROS 2 parameters YAML, read as simulate reads it (the block of node '
+                    'PLANT_plant or PLANT); step_size and input_policy in it are defaults, '
+                    'failsafe_inputs sets the operating point',
+        set_help='override one parameter, VALUE in YAML; repeatable')
     parser.add_argument('--step-size', metavar='H', type=float,
                         help=f'step to judge [s] (default {step.default:g}, the plant '
                              "node's)")

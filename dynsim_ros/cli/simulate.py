@@ -25,9 +25,8 @@ import dataclasses
 import os
 import sys
 
-from dynsim_ros.cli.common import one_line, OneLineParser
+from dynsim_ros.cli.common import one_line, plant_parser
 from dynsim_ros.loop.plots import plot_format, plot_open_loop
-from dynsim_ros.models import MODELS
 from dynsim_ros.numerics.open_loop import frame_count, input_function, run, whole_frames
 from dynsim_ros.numerics.policies import POLICY_NAMES
 from dynsim_ros.numerics.signals import FORMS, Signal
@@ -70,18 +69,13 @@ def _settings(plant, values):
 
 def build_parser():
     """Return the argument parser of ``simulate``."""
-    parser = OneLineParser(
-        prog=PROG, description='Simulate a dynsim_ros plant offline and write CSV.',
-        epilog='Exit status: 0 on success, 2 for a bad argument (one error line).')
-    parser.add_argument('plant', metavar='PLANT', choices=tuple(MODELS),
-                        help='one of ' + ', '.join(MODELS))
-    parser.add_argument('--params-file', metavar='FILE',
-                        help='ROS 2 parameters YAML (the block of node PLANT_plant or '
-                             'PLANT, else the first); node settings integrator, step_size, '
-                             'input_policy and allow_unstable in it are defaults')
-    parser.add_argument('--set', metavar='NAME=VALUE', action='append', default=[],
-                        help='override one parameter, VALUE in YAML (e.g. area=2.0, '
-                             "'a=[-2.0]', outflow_model=sqrt); repeatable")
+    parser = plant_parser(
+        PROG, 'Simulate a dynsim_ros plant offline and write CSV.',
+        params_help='ROS 2 parameters YAML (the block of node PLANT_plant or PLANT, else the '
+                    'first); node settings integrator, step_size, input_policy and '
+                    'allow_unstable in it are defaults',
+        set_help="override one parameter, VALUE in YAML (e.g. area=2.0, 'a=[-2.0]', "
+                 'outflow_model=sqrt); repeatable')
     parser.add_argument('--integrator', metavar='NAME',
                         help=f"integration method (default {DEFAULTS['integrator']})")
     parser.add_argument('--step-size', metavar='SECONDS', type=float,
