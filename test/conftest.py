@@ -3,6 +3,7 @@
 import fcntl
 import os
 import pathlib
+import subprocess
 
 import pytest
 
@@ -93,6 +94,20 @@ def installed(name):
         pytest.fail(f'{path} is missing: run scripts/setup.sh (or colcon build and source '
                     'the install space) first')
     return str(path)
+
+
+def run_installed(name, *args, check=True, timeout=120):
+    """
+    Run an installed console script with ``args``; return the completed process.
+
+    With ``check`` it must exit 0 without a traceback on stderr.
+    """
+    proc = subprocess.run([installed(name), *args], capture_output=True, text=True,
+                          timeout=timeout)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+        assert 'Traceback' not in proc.stderr
+    return proc
 
 
 def share(*parts):

@@ -4,28 +4,23 @@ from concurrent.futures import ThreadPoolExecutor
 import csv
 import io
 import math
-import subprocess
 
-from conftest import installed
+from conftest import run_installed
+from dynsim_ros.numerics.integrators import HOST_INTEGRATORS
 import pytest
 from scipy.optimize import brentq
 
 COLUMNS = ['integrator', 'realtime_compatible', 'max_stable_step', 'error_at_step',
            'target_step', 'evaluations_per_second']
-INTEGRATORS = ['euler', 'rk2_midpoint', 'rk2_heun', 'rk3_rt', 'rk3', 'rk4', 'ab2', 'ab3',
-               'ab4', 'rtam2', 'zoh']
+#: One row per method that integrates on the host, in the registry's order.
+INTEGRATORS = list(HOST_INTEGRATORS)
 #: The tank's default time constant A R [s] (models/tank.py defaults).
 TAU = 0.9290304 * 1291.669
 
 
 def advise(*args, check=True):
     """Run the installed ``advise`` and return the completed process."""
-    proc = subprocess.run([installed('advise'), *args], capture_output=True, text=True,
-                          timeout=120)
-    if check:
-        assert proc.returncode == 0, proc.stderr
-        assert 'Traceback' not in proc.stderr
-    return proc
+    return run_installed('advise', *args, check=check)
 
 
 def rows(path):
@@ -42,6 +37,7 @@ def test_csv_of_the_tank(tmp_path):
     header, table = rows(path)
     assert header == COLUMNS
     assert list(table) == INTEGRATORS
+    assert 'rk4' in table and 'fmu_cosimulation' not in table  # it steps the model itself
     # Euler on x' = -x/tau: zeta = 1 - h/tau, e = ln(1 - h/tau) / (-h/tau) - 1 (exact).
     z = -10.0 / TAU
     assert float(table['euler']['error_at_step']) == pytest.approx(

@@ -15,7 +15,7 @@ import os
 import subprocess
 import sys
 
-from conftest import installed, share
+from conftest import installed, run_installed, share
 from dynsim_ros.models import MODELS
 import pytest
 import yaml
@@ -36,12 +36,7 @@ TIMES_1_1 = (0.2, 0.5, 1.0, 1.5, 2.0)
 
 def simulate(*args, check=True):
     """Run the installed ``simulate`` and return the completed process."""
-    proc = subprocess.run([installed('simulate'), *args], capture_output=True, text=True,
-                          timeout=120)
-    if check:
-        assert proc.returncode == 0, proc.stderr
-        assert 'Traceback' not in proc.stderr
-    return proc
+    return run_installed('simulate', *args, check=check)
 
 
 def table(text):

@@ -17,6 +17,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from dynsim_ros.nodes.lockstep import DurableSubscription
 from dynsim_ros.runtime.diagnostics import CONTROLLER, PLANT, SENSOR, SIGNAL, status_name
+from dynsim_ros.runtime.topics import COMMAND, DIAGNOSTICS, MEASUREMENT, SETPOINT, STATE
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -58,15 +59,15 @@ class LoopRecords:
     def handlers(self):
         """Return ``{topic: (message type, callback(msg, info))}``, topics fully qualified."""
         scenario = self.scenario
-        topics = {'setpoint': 'setpoint', 'measurement': 'measurement', 'command': 'command',
+        topics = {'setpoint': SETPOINT, 'measurement': MEASUREMENT, 'command': COMMAND,
                   'output': scenario.controlled_output}
         if scenario.disturbance_input:
             topics['disturbance'] = scenario.disturbance_input
         out = {f'{scenario.namespace}/{topic}': (
             'std_msgs/msg/Float64', lambda msg, info, key=key: self._on_value(key, msg, info))
             for key, topic in topics.items()}
-        out[f'{scenario.namespace}/state'] = ('sensor_msgs/msg/JointState', self._on_state)
-        out['/diagnostics'] = ('diagnostic_msgs/msg/DiagnosticArray', self._on_diagnostics)
+        out[f'{scenario.namespace}/{STATE}'] = ('sensor_msgs/msg/JointState', self._on_state)
+        out[DIAGNOSTICS] = ('diagnostic_msgs/msg/DiagnosticArray', self._on_diagnostics)
         return out
 
     def _arrival(self, info):
@@ -193,10 +194,10 @@ def lacking(monitor, scenario, launch, clock_paused=False):
     rec = monitor.records
     output = scenario.controlled_output
     checks = {
-        PLANT: [('pub', 'state'), ('pub', output), ('sub', 'command')]
+        PLANT: [('pub', STATE), ('pub', output), ('sub', COMMAND)]
         + ([('sub', scenario.disturbance_input)] if scenario.disturbance_input else []),
-        SENSOR: [('sub', output), ('pub', 'measurement')],
-        CONTROLLER: [('sub', 'measurement'), ('pub', 'command')],
+        SENSOR: [('sub', output), ('pub', MEASUREMENT)],
+        CONTROLLER: [('sub', MEASUREMENT), ('pub', COMMAND)],
         SIGNAL: [('pub', scenario.disturbance_input)],
     }[launch.role]
     if clock_paused:
@@ -243,7 +244,7 @@ class MonitorThread:
         self.recorder = None
         if writer is not None:
             from dynsim_ros.recording.recorder import Recorder
-            self.recorder = Recorder(writer, ['/diagnostics'], scenario.namespace,
+            self.recorder = Recorder(writer, [DIAGNOSTICS], scenario.namespace,
                                      context=self.context, name='loop_recorder')
         self.monitor = Monitor(scenario, self.context, origin, self.recorder, sim_time,
                                lockstep)

@@ -458,4 +458,3 @@ def _trace(scenario, records, plan, wall=None):
                  disturbance=(Series.of(signals['disturbance'])
                               if scenario.disturbance_input else None),
                  note=note, extra=extra)
-

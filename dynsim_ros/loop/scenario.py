@@ -18,6 +18,7 @@ from dynsim_ros.control import controller_class
 from dynsim_ros.loop import fault_schedule
 from dynsim_ros.models import make_model, MODELS
 from dynsim_ros.numerics.signals import Signal
+from dynsim_ros.runtime import topics
 from dynsim_ros.sensors.sensor_model import SensorModel
 from dynsim_ros.settings import controller as controller_settings
 from dynsim_ros.settings import plant as plant_settings
@@ -241,18 +242,19 @@ class Scenario:
         signal node for a disturbance) comes last, so that everything else is
         running and connected when its profile's clock starts.
         """
-        remaps = [(self.command_input, 'command')] if self.command_input != 'command' else []
+        remaps = ([(self.command_input, topics.COMMAND)]
+                  if self.command_input != topics.COMMAND else [])
         nodes = [
             NodeLaunch('plant', self.plant_executable, self.plant, tuple(remaps)),
             NodeLaunch('sensor', 'sensor', 'sensor',
-                       ((('input', self.controlled_output),)
-                        if self.controlled_output != 'input' else ())),
+                       (((topics.SENSOR_INPUT, self.controlled_output),)
+                        if self.controlled_output != topics.SENSOR_INPUT else ())),
             NodeLaunch('controller', 'controller', 'controller'),
         ]
         if self.disturbance_input:
             nodes.append(NodeLaunch('signal', 'signal', 'signal',
-                                    ((('signal', self.disturbance_input),)
-                                     if self.disturbance_input != 'signal' else ())))
+                                    (((topics.SIGNAL, self.disturbance_input),)
+                                     if self.disturbance_input != topics.SIGNAL else ())))
         return nodes
 
     @property

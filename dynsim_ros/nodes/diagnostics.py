@@ -8,9 +8,7 @@ Every dynsim_ros node publishes through :class:`StatusPublisher`: one
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from dynsim_ros.runtime.diagnostics import status_name, text
-
-#: The absolute topic of every status.
-TOPIC = '/diagnostics'
+from dynsim_ros.runtime.topics import DIAGNOSTICS as TOPIC
 
 
 def diagnostic_array(stamp, name, hardware_id, level, message, values):

@@ -21,6 +21,7 @@ from dynsim_ros.nodes.common import (
     WARN_PERIOD)
 from dynsim_ros.nodes.diagnostics import StatusPublisher
 from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, publisher, subscription
+from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.diagnostics import input_key, NOT_AVAILABLE, PLANT, PlantKeys
 from dynsim_ros.runtime.frame_guard import advance_guarded, outputs_guarded
 from dynsim_ros.runtime.input_stream import InputStream
@@ -128,7 +129,7 @@ class PlantNode(Node):
         self._ever_started = False
 
         lockstep = values['lockstep']
-        self._state_pub = publisher(self, JointState, 'state', FRAME_QUEUE, lockstep)
+        self._state_pub = publisher(self, JointState, topics.STATE, FRAME_QUEUE, lockstep)
         self._value_pubs = {name: publisher(self, Float64, name, FRAME_QUEUE, lockstep)
                             for name in self._topics}
         self._status_pub = StatusPublisher(self, PLANT)

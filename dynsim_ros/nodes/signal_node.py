@@ -11,6 +11,7 @@ User manuals: ``doc/signal.md``, ``doc/clock.md``.
 from dynsim_ros.nodes.common import ParameterBinding, refuse_unknown_overrides, run_node
 from dynsim_ros.nodes.diagnostics import StatusPublisher
 from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, publisher
+from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.clock import to_ns
 from dynsim_ros.runtime.diagnostics import OK, SIGNAL, SignalKeys, STATUS_PERIOD
 from dynsim_ros.settings.clock import LOCKSTEP_PARAMETERS
@@ -31,7 +32,7 @@ class SignalNode(Node):
             on_change=self._on_change)
         refuse_unknown_overrides(self, 'the signal node')
         self._signal = profile_signal(self._binding['profile'])
-        self._pub = publisher(self, Float64, 'signal', 10, self._binding['lockstep'])
+        self._pub = publisher(self, Float64, topics.SIGNAL, 10, self._binding['lockstep'])
         self._status_pub = StatusPublisher(self, SIGNAL)
         self.value = None
         self.published = 0

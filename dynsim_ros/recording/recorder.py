@@ -13,6 +13,7 @@ import importlib
 import time
 
 from dynsim_ros.recording.bag import qos_dict
+from dynsim_ros.runtime import topics
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -22,7 +23,7 @@ DISCOVERY_PERIOD = 0.2
 #: Subscription queue depth.
 DEPTH = 1000
 #: The simulated-time topic, recorded whenever it exists.
-CLOCK_TOPIC = '/clock'
+CLOCK_TOPIC = topics.CLOCK
 
 
 def fetch_parameters(node, fqn, timeout=2.0):

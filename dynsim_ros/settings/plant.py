@@ -12,6 +12,7 @@ from dynsim_ros.faults.actuator import ACTUATOR_FAULT_KEYS, actuator_parameters
 from dynsim_ros.models import model_class
 from dynsim_ros.numerics.integrators import INTEGRATORS
 from dynsim_ros.numerics.policies import STREAM_POLICIES
+from dynsim_ros.runtime import topics
 from dynsim_ros.settings.params import Param, validate_all
 
 #: Parameters of the node itself (the model's come first).
@@ -49,7 +50,8 @@ DEFAULTS = {spec.name: spec.default for spec in NODE_PARAMETERS}
 ROS_PARAMETERS = ('use_sim_time',)
 
 #: Topic names a state, input or output may not have (the node's own topics).
-RESERVED_NAMES = ('state', 'diagnostics', 'clock', 'rosout', 'parameter_events')
+RESERVED_NAMES = (topics.STATE, topics.DIAGNOSTICS.lstrip('/'), topics.CLOCK.lstrip('/'),
+                  'rosout', 'parameter_events')
 
 
 def executable(plant):
