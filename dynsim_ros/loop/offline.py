@@ -61,6 +61,7 @@ from dynsim_ros.loop.traces import Series, Trace
 from dynsim_ros.metrics import peak_abs
 from dynsim_ros.numerics.signals import Signal
 from dynsim_ros.sensors.sensor_model import SensorModel
+from dynsim_ros.settings import controller as controller_settings
 from dynsim_ros.settings import plant as plant_settings
 from dynsim_ros.settings.params import validate_all
 from dynsim_ros.settings.plant_setup import setup_plant
@@ -93,7 +94,7 @@ def plant_setup(scenario):
 def build_controller(scenario):
     """Return the scenario's controller object (its own parameters only)."""
     values = scenario.params['controller']
-    cls = controller_class(values.get('type', 'pid'))
+    cls = controller_class(values.get('type', controller_settings.TYPE_PARAMETER.default))
     names = {p.name for p in cls.parameters}
     return cls(**{k: v for k, v in values.items() if k in names})
 

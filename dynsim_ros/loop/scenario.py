@@ -14,12 +14,10 @@ import math
 import pathlib
 import re
 
-from dynsim_ros.control import controller_class
 from dynsim_ros.loop import fault_schedule
 from dynsim_ros.models import make_model, MODELS
 from dynsim_ros.numerics.signals import Signal
 from dynsim_ros.runtime import topics
-from dynsim_ros.sensors.sensor_model import SensorModel
 from dynsim_ros.settings import controller as controller_settings
 from dynsim_ros.settings import plant as plant_settings
 from dynsim_ros.settings import sensor as sensor_settings
@@ -299,15 +297,10 @@ class Scenario:
         if role == 'plant':
             return self.step_size
         value = self.params[role].get('sample_time')
-        if value is not None:
-            return float(value)
-        if role == 'sensor':
-            specs = SensorModel.parameters
-        elif role == 'controller':
-            specs = controller_class(self.params['controller'].get('type', 'pid')).parameters
-        else:
-            specs = ()
-        return float(next((p.default for p in specs if p.name == 'sample_time'), 0.01))
+        if value is None:
+            value = next(p.default for p in node_specs(role, self.params[role], self.plant)
+                         if p.name == 'sample_time')
+        return float(value)
 
 
 def _no_step(name, where, spec):
@@ -375,8 +368,17 @@ def _check_bare_keys(path, blocks, names, namespace):
                 f"'{namespace}/{key}' or '/**/{key}'")
 
 
-def _known_keys(role, values, plant):
-    """Return the parameter names a node of ``role`` has (for ``values``)."""
+def node_specs(role, values, plant):
+    """
+    Return the parameter specs a node of ``role`` declares for ``values``.
+
+    Raises
+    ------
+    ScenarioError
+        For an unknown plant or controller type, or plant values that decide
+        no parameters (an ``fmu`` plant's bad file).
+
+    """
     if role == 'plant':
         try:
             specs = plant_settings.all_parameters(plant, values)
@@ -386,12 +388,18 @@ def _known_keys(role, values, plant):
         specs = sensor_settings.all_parameters()
     elif role == 'controller':
         try:
-            specs = controller_settings.all_parameters(values.get('type', 'pid'))
+            specs = controller_settings.all_parameters(
+                values.get('type', controller_settings.TYPE_PARAMETER.default))
         except ValueError as err:
             raise ScenarioError(f'controller: {err}') from None
     else:
         specs = signal_settings.all_parameters()
-    return {p.name for p in specs}
+    return specs
+
+
+def _known_keys(role, values, plant):
+    """Return the parameter names a node of ``role`` has (for ``values``)."""
+    return {p.name for p in node_specs(role, values, plant)}
 
 
 def _check_node_keys(name, role, node_name, values, plant):
