@@ -110,6 +110,23 @@ def run_installed(name, *args, check=True, timeout=120):
     return proc
 
 
+def error_line(proc, prog):
+    """
+    Check a refused run of ``prog`` and return its error line.
+
+    Exit status 2, no traceback, nothing on stdout, and one ``PROG: error:``
+    line (after a usage line, if any).
+    """
+    assert proc.returncode == 2, proc.stderr
+    assert 'Traceback' not in proc.stderr
+    assert proc.stdout == ''
+    lines = proc.stderr.strip().splitlines()
+    assert lines[-1].startswith(f'{prog}: error: '), proc.stderr
+    if not lines[0].startswith('usage:'):
+        assert len(lines) == 1, proc.stderr
+    return lines[-1]
+
+
 def share(*parts):
     """Return a path under the installed share/dynsim_ros directory."""
     return str(INSTALL.joinpath('share', 'dynsim_ros', *parts))

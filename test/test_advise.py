@@ -5,7 +5,7 @@ import csv
 import io
 import math
 
-from conftest import run_installed
+from conftest import error_line, run_installed
 from dynsim_ros.numerics.integrators import HOST_INTEGRATORS
 import pytest
 from scipy.optimize import brentq
@@ -138,12 +138,4 @@ def bad_runs():
 @pytest.mark.parametrize('case', range(len(BAD)), ids=[' '.join(a) for a, _ in BAD])
 def test_bad_argument(bad_runs, case):
     """Exit status 2, no traceback, nothing on stdout, one error line naming the problem."""
-    proc = bad_runs[case]
-    assert proc.returncode == 2, proc.stderr
-    assert 'Traceback' not in proc.stderr
-    assert proc.stdout == ''
-    lines = proc.stderr.strip().splitlines()
-    assert lines[-1].startswith('advise: error: ')
-    assert BAD[case][1] in lines[-1]
-    if not lines[0].startswith('usage:'):
-        assert len(lines) == 1, proc.stderr
+    assert BAD[case][1] in error_line(bad_runs[case], 'advise')

@@ -15,7 +15,7 @@ import os
 import subprocess
 import sys
 
-from conftest import installed, run_installed, share
+from conftest import error_line, installed, run_installed, share
 from dynsim_ros.models import MODELS
 import pytest
 import yaml
@@ -353,12 +353,4 @@ def bad_runs(tmp_path_factory):
     a if isinstance(a, str) else a.__name__ for a in args) for args, _ in BAD])
 def test_bad_argument(bad_runs, case):
     """Exit status 2, no traceback, no CSV, and one clear error line naming the problem."""
-    proc = bad_runs[case]
-    assert proc.returncode == 2, proc.stderr
-    assert 'Traceback' not in proc.stderr
-    assert proc.stdout == ''
-    lines = proc.stderr.strip().splitlines()
-    assert lines[-1].startswith('simulate: error: ')
-    assert BAD[case][1] in lines[-1]
-    if not lines[0].startswith('usage:'):
-        assert len(lines) == 1, proc.stderr
+    assert BAD[case][1] in error_line(bad_runs[case], 'simulate')
