@@ -18,6 +18,7 @@ from dynsim_ros.loop import fault_schedule
 from dynsim_ros.models import make_model, MODELS
 from dynsim_ros.numerics.signals import Signal
 from dynsim_ros.runtime import topics
+from dynsim_ros.runtime.diagnostics import CONTROLLER, PLANT, SENSOR, SIGNAL
 from dynsim_ros.settings import controller as controller_settings
 from dynsim_ros.settings import plant as plant_settings
 from dynsim_ros.settings import sensor as sensor_settings
@@ -240,19 +241,15 @@ class Scenario:
         signal node for a disturbance) comes last, so that everything else is
         running and connected when its profile's clock starts.
         """
-        remaps = ([(self.command_input, topics.COMMAND)]
-                  if self.command_input != topics.COMMAND else [])
-        nodes = [
-            NodeLaunch('plant', self.plant_executable, self.plant, tuple(remaps)),
-            NodeLaunch('sensor', 'sensor', 'sensor',
-                       (((topics.SENSOR_INPUT, self.controlled_output),)
-                        if self.controlled_output != topics.SENSOR_INPUT else ())),
-            NodeLaunch('controller', 'controller', 'controller'),
-        ]
-        if self.disturbance_input:
-            nodes.append(NodeLaunch('signal', 'signal', 'signal',
-                                    (((topics.SIGNAL, self.disturbance_input),)
-                                     if self.disturbance_input != topics.SIGNAL else ())))
+        remaps = {PLANT: (self.command_input, topics.COMMAND),
+                  SENSOR: (topics.SENSOR_INPUT, self.controlled_output),
+                  SIGNAL: (topics.SIGNAL, self.disturbance_input)}
+        nodes = []
+        for role, node_name in node_names(self.plant, self.disturbance_input):
+            remap = remaps.get(role)
+            nodes.append(NodeLaunch(
+                role, self.plant_executable if role == PLANT else role, node_name,
+                (remap,) if remap and remap[0] != remap[1] else ()))
         return nodes
 
     @property
@@ -294,7 +291,7 @@ class Scenario:
 
     def sample_time(self, role):
         """Return the sample time of a node role [s] (the plant's is its step size)."""
-        if role == 'plant':
+        if role == PLANT:
             return self.step_size
         value = self.params[role].get('sample_time')
         if value is None:
@@ -368,6 +365,18 @@ def _check_bare_keys(path, blocks, names, namespace):
                 f"'{namespace}/{key}' or '/**/{key}'")
 
 
+def node_names(plant, disturbance_input=None):
+    """
+    Return ``[(role, node name)]`` of a scenario's nodes, in start order.
+
+    The plant node is named after its plant; the others after their role
+    (which is also their executable's name); the signal node runs only with a
+    disturbance input.
+    """
+    names = [(PLANT, plant), (SENSOR, SENSOR), (CONTROLLER, CONTROLLER)]
+    return names + ([(SIGNAL, SIGNAL)] if disturbance_input else [])
+
+
 def node_specs(role, values, plant):
     """
     Return the parameter specs a node of ``role`` declares for ``values``.
@@ -379,14 +388,14 @@ def node_specs(role, values, plant):
         no parameters (an ``fmu`` plant's bad file).
 
     """
-    if role == 'plant':
+    if role == PLANT:
         try:
             specs = plant_settings.all_parameters(plant, values)
         except ValueError as err:
             raise ScenarioError(f'plant {plant}: {err}') from None
-    elif role == 'sensor':
+    elif role == SENSOR:
         specs = sensor_settings.all_parameters()
-    elif role == 'controller':
+    elif role == CONTROLLER:
         try:
             specs = controller_settings.all_parameters(
                 values.get('type', controller_settings.TYPE_PARAMETER.default))
@@ -553,11 +562,9 @@ def load_scenario(name, params_files=(), duration=None, path=None):
     if plant not in MODELS:
         raise ScenarioError(str(ParameterError(
             f'{LOOP_BLOCK}.plant', plant, 'one of ' + ', '.join(MODELS))))
-    roles = [('plant', plant), ('sensor', 'sensor'), ('controller', 'controller')]
     disturbance = settings.get('disturbance_input', LOOP_DEFAULTS['disturbance_input']) \
         or None
-    if disturbance:
-        roles.append(('signal', 'signal'))
+    roles = node_names(plant, disturbance)
     # The plant node applies a block keyed by its bare name too (for what rcl did
     # not set), so that the plant presets (``tank: ...``) serve in a namespace.
     names = {node_name for _, node_name in roles} - {plant}
@@ -569,7 +576,7 @@ def load_scenario(name, params_files=(), duration=None, path=None):
     params = {}
     for role, node_name in roles:
         values = {}
-        if role == 'plant':
+        if role == PLANT:
             for blocks in per_file:
                 for key, block in blocks:
                     if key == plant:
@@ -656,5 +663,6 @@ def _check_wiring(scenario):
         raise ScenarioError(f"scenario '{scenario.name}': {err}") from None
     if step.initial == step.final:
         _no_step(scenario.name, 'step', f'step:{step.initial:g},{step.final:g},{step.time:g}')
-    for role in ('sensor', 'controller') + (('signal',) if scenario.disturbance_input else ()):
-        _check_multiple(scenario, role)
+    for role, _ in node_names(scenario.plant, scenario.disturbance_input):
+        if role != PLANT:
+            _check_multiple(scenario, role)
