@@ -15,6 +15,7 @@ from dynsim_ros.nodes.lockstep import Follower, publisher
 from dynsim_ros.runtime.clock import to_ns
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from std_msgs.msg import Float64
 
 #: Node names of the runner itself, never taken for the user's controller.
@@ -67,6 +68,11 @@ class SetpointSource(Node):
             self._start = now
         self._publish_at(now - self._start)
 
+    @property
+    def publisher(self):
+        """Return the ``setpoint`` publisher."""
+        return self._pub
+
     def _publish_at(self, elapsed):
         """Publish the profile's value at ``elapsed`` [ns since the start]."""
         self._pub.publish(Float64(data=float(self._signal(elapsed * 1e-9))))
@@ -88,6 +94,42 @@ def external_controllers(node, namespace):
     return sorted(names(node.get_subscriptions_info_by_topic(f'{base}/measurement'))
                   & names(node.get_subscriptions_info_by_topic(f'{base}/setpoint'))
                   & names(node.get_publishers_info_by_topic(f'{base}/command')))
+
+
+def _compatible(sub, pub):
+    """Return whether a subscription endpoint's QoS matches a publisher endpoint's."""
+    sub, pub = sub.qos_profile, pub.qos_profile
+    return not ((sub.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                 and pub.durability == DurabilityPolicy.VOLATILE)
+                or (sub.reliability == ReliabilityPolicy.RELIABLE
+                    and pub.reliability == ReliabilityPolicy.BEST_EFFORT))
+
+
+def unmatched(node, namespace, setpoint_pub):
+    """
+    Return what keeps the external controller from being matched ('' when it is).
+
+    The runner can see three of the controller's connections: its
+    ``setpoint`` subscription matched to the runner's publisher
+    ``setpoint_pub``, the runner's own ``command`` subscriptions matched to
+    its publisher, and every ``command`` subscription in the graph (the
+    plant's) with a QoS that the publisher serves (a lockstep subscription
+    of ours turns volatile for a volatile publisher, :mod:`dynsim_ros.nodes.lockstep`).
+    """
+    base = namespace.rstrip('/')
+    setpoint, command = f'{base}/setpoint', f'{base}/command'
+    wanted = len(node.get_subscriptions_info_by_topic(setpoint))
+    if setpoint_pub.get_subscription_count() < wanted:
+        return f'its subscription on {setpoint} to match the runner\'s publisher'
+    pubs = node.get_publishers_info_by_topic(command)
+    for sub in node.get_subscriptions_info_by_topic(command):
+        if not all(_compatible(sub, pub) for pub in pubs):
+            return (f'the subscription of {sub.node_namespace.rstrip("/")}/{sub.node_name} '
+                    f'on {command} to accept its publisher\'s QoS')
+    for sub in node.subscriptions:
+        if sub.topic_name == command and sub.get_publisher_count() < len(pubs):
+            return f'its publisher on {command} to match the runner\'s subscription'
+    return ''
 
 
 def controller_argv(command, scenario, clocked):

@@ -21,7 +21,8 @@ import tempfile
 import time
 
 from dynsim_ros.loop import clocked
-from dynsim_ros.loop.external import controller_argv, external_controllers, SetpointSource
+from dynsim_ros.loop.external import (
+    controller_argv, external_controllers, SetpointSource, unmatched)
 from dynsim_ros.loop.health import assess, input_fed
 from dynsim_ros.loop.monitor import lacking, MonitorThread
 from dynsim_ros.loop.processes import command_line, executable, NodeProcess, OnlineError
@@ -45,9 +46,12 @@ EXTERNAL_TIMEOUT = 30.0
 LOCKSTEP_MIN_RATE = 0.05
 #: Wall time the graph settles after every node is connected, before a clock starts [s].
 SETTLE_TIME = 0.5
-#: The same with an external controller: its volatile subscriptions get no history, so
-#: they must have matched our publishers before the first tick (doc/clock.md) [s].
-EXTERNAL_SETTLE_TIME = 2.0
+#: Under a clock: no new message for this long after the pause means the loop is quiet [s].
+QUIET_TIME = 0.1
+#: The records that show the loop's traffic.
+TRAFFIC = ('setpoint', 'measurement', 'command', 'output', 'state')
+#: Longest wait for the pause and the quiet before the nodes are stopped anyway [s].
+QUIET_TIMEOUT = 3.0
 #: Name of the user's controller process in the run's health and logs.
 USER_CONTROLLER = 'user controller'
 
@@ -151,10 +155,25 @@ class _Run:
                 f'(start it with --ros-args -r __ns:={ns}'
                 + (' -p use_sim_time:=true' if self.plan.clocked else '') + ')') from None
         self.log(f"external controller: {', '.join(external_controllers(self.monitor, ns))}")
+        lacking_now = ['']
+
+        def matched():
+            """Return whether the runner sees the controller's connections matched."""
+            lacking_now[0] = unmatched(self.monitor, ns, self.spinner.extra.publisher)
+            return not lacking_now[0]
+        try:
+            self.wait(matched, timeout, 'the external controller to match')
+        except OnlineError as err:
+            if 'timed out' not in str(err):
+                raise
+            raise OnlineError(
+                f'the external controller did not connect within {timeout:g} s: waited for '
+                f'{lacking_now[0]} (topics {ns}/measurement, {ns}/setpoint, '
+                f'{ns}/command)') from None
 
     def run_clock(self):
         """Let the paused clock run (every node is connected)."""
-        time.sleep(EXTERNAL_SETTLE_TIME if self.plan.controller == 'external' else SETTLE_TIME)
+        time.sleep(SETTLE_TIME)
         future = self.pause_client.call_async(SetBool.Request(data=False))
         self.wait(future.done, START_TIMEOUT, 'the clock to start')
         self.started_wall = time.monotonic()
@@ -196,8 +215,36 @@ class _Run:
             if not result.successful:
                 raise OnlineError(f'{fqn} refused the scheduled {name}: {result.reason}')
 
+    def pause_clock(self):
+        """
+        Pause a running clock and wait until the loop's traffic has ended.
+
+        Our nodes and a user's controller then get SIGINT with no message in
+        flight: an rclpy node interrupted while it takes a message can exit
+        with status 1 (the interrupt lands inside the message conversion),
+        which the run would count against the loop; machine load only made
+        that more likely.
+        """
+        if self.pause_client is None or self.started_wall is None:
+            return
+        future = self.pause_client.call_async(SetBool.Request(data=True))
+        deadline = time.monotonic() + QUIET_TIMEOUT
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        counts = None
+        while time.monotonic() < deadline:
+            now = [len(self.monitor.records[key]) for key in TRAFFIC]
+            if now == counts:
+                return
+            counts = now
+            time.sleep(QUIET_TIME)
+
     def stop(self):
         """Stop every node (last started first), the monitor and a recording; return exit codes."""
+        try:
+            self.pause_clock()
+        except Exception as err:  # noqa: B902 - the nodes are stopped whatever happens
+            self.log(f'could not pause the clock before stopping: {err}')
         codes = {}
         for proc in reversed(self.processes):
             codes[proc.name] = proc.stop()
