@@ -120,15 +120,15 @@ def unmatched(node, namespace, setpoint_pub):
     setpoint, command = f'{base}/setpoint', f'{base}/command'
     wanted = len(node.get_subscriptions_info_by_topic(setpoint))
     if setpoint_pub.get_subscription_count() < wanted:
-        return f'its subscription on {setpoint} to match the runner\'s publisher'
+        return f"its subscription on {setpoint} to match the runner's publisher"
     pubs = node.get_publishers_info_by_topic(command)
     for sub in node.get_subscriptions_info_by_topic(command):
         if not all(_compatible(sub, pub) for pub in pubs):
             return (f'the subscription of {sub.node_namespace.rstrip("/")}/{sub.node_name} '
-                    f'on {command} to accept its publisher\'s QoS')
+                    f"on {command} to accept its publisher's QoS")
     for sub in node.subscriptions:
         if sub.topic_name == command and sub.get_publisher_count() < len(pubs):
-            return f'its publisher on {command} to match the runner\'s subscription'
+            return f"its publisher on {command} to match the runner's subscription"
     return ''
 
 
