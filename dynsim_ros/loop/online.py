@@ -52,6 +52,9 @@ QUIET_TIME = 0.1
 TRAFFIC = ('setpoint', 'measurement', 'command', 'output', 'state')
 #: Longest wait for the pause and the quiet before the nodes are stopped anyway [s].
 QUIET_TIMEOUT = 3.0
+#: The same with an external controller, once the runner sees it matched: its links to our
+#: sensor and plant are between other processes, invisible here (doc/clock.md) [s].
+EXTERNAL_SETTLE_TIME = 2.0
 #: Name of the user's controller process in the run's health and logs.
 USER_CONTROLLER = 'user controller'
 
@@ -173,7 +176,7 @@ class _Run:
 
     def run_clock(self):
         """Let the paused clock run (every node is connected)."""
-        time.sleep(SETTLE_TIME)
+        time.sleep(EXTERNAL_SETTLE_TIME if self.plan.controller == 'external' else SETTLE_TIME)
         future = self.pause_client.call_async(SetBool.Request(data=False))
         self.wait(future.done, START_TIMEOUT, 'the clock to start')
         self.started_wall = time.monotonic()
