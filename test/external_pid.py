@@ -13,6 +13,7 @@ import math
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 
 
@@ -30,7 +31,11 @@ class Pid(Node):
         self.integral = 0.0
         self.derivative = 0.0
         self.previous = None
-        self.pub = self.create_publisher(Float64, 'command', 10)
+        # A best-effort command publisher (a mistake for a loop): only for a test of it.
+        best_effort = self.declare_parameter('command_best_effort', False).value
+        self.pub = self.create_publisher(Float64, 'command', QoSProfile(
+            depth=10, reliability=(ReliabilityPolicy.BEST_EFFORT if best_effort
+                                   else ReliabilityPolicy.RELIABLE)))
         self.create_subscription(Float64, 'measurement', self.on_measurement, 10)
         self.create_subscription(Float64, 'setpoint', self.on_setpoint, 10)
         self.create_timer(p['sample_time'], self.tick)

@@ -95,6 +95,22 @@ def test_external_controller_that_never_comes_is_one_clear_error():
         '/aircraft_pitch/command')
 
 
+def test_external_controller_that_cannot_match_is_one_clear_error():
+    # Its command publisher is best effort: our reliable subscriptions never take it.
+    scenario = load_scenario('aircraft_pitch', duration=0.5)
+    command = (f'{sys.executable} {HERE / "external_pid.py"} --ros-args '
+               '-p command_best_effort:=true')
+    with pytest.raises(online.OnlineError) as err:
+        online.run(scenario, clock='lockstep', controller_command=command,
+                   external_timeout=3.0)
+    text = str(err.value)
+    assert text.startswith('the external controller did not connect within 3 s: waited for '
+                           'the subscription of /aircraft_pitch/'), text
+    assert "on /aircraft_pitch/command to accept its publisher's QoS" in text, text
+    assert text.endswith('(topics /aircraft_pitch/measurement, /aircraft_pitch/setpoint, '
+                         '/aircraft_pitch/command)'), text
+
+
 @pytest.mark.parametrize('args, text', [
     (['--offline', '--clock', 'lockstep'], 'it takes neither --clock'),
     (['--clock', 'paced', '--real-time-factor', '0'], '--real-time-factor 0.0: a number'),
