@@ -102,9 +102,9 @@ def test_external_controller_that_cannot_match_is_one_clear_error():
                '-p command_best_effort:=true')
     with pytest.raises(online.OnlineError) as err:
         online.run(scenario, clock='lockstep', controller_command=command,
-                   external_timeout=3.0)
+                   external_timeout=8.0)
     text = str(err.value)
-    assert text.startswith('the external controller did not connect within 3 s: waited for '
+    assert text.startswith('the external controller did not connect within 8 s: waited for '
                            'the subscription of /aircraft_pitch/'), text
     assert "on /aircraft_pitch/command to accept its publisher's QoS" in text, text
     assert text.endswith('(topics /aircraft_pitch/measurement, /aircraft_pitch/setpoint, '
