@@ -7,7 +7,7 @@ import sys
 from conftest import installed
 from dynsim_ros.loop import offline, online
 from dynsim_ros.loop.evaluation import evaluate
-from dynsim_ros.loop.scenario import load_scenario
+from dynsim_ros.loop.scenario import load_scenario, SCENARIO_NAMES
 import numpy as np
 import pytest
 
@@ -53,6 +53,19 @@ def test_lockstep_is_bit_identical_under_load_and_equals_offline_sample():
                for t in (first, second)]
     assert metrics[0] == metrics[1]
     assert health.clock == 'lockstep' and health.sim_time > 5.5 and health.wall_time > 0
+
+
+@pytest.mark.parametrize('name', [n for n in SCENARIO_NAMES if n != 'aircraft_pitch'])
+def test_every_shipped_scenario_in_lockstep_equals_offline_sample(name):
+    """Also a plant with an input nobody drives (two_tank's inflow2) and a disturbance."""
+    scenario = load_scenario(name, duration=0.5)
+    trace, health = online.run(scenario, clock='lockstep')
+    assert health.healthy, health.problems
+    a, ref = judged(trace, scenario), judged(offline.run(scenario, transport='sample'),
+                                             scenario)
+    for signal in SIGNALS:
+        assert a[signal].t.size == ref[signal].t.size > 5, signal
+        assert np.max(np.abs(a[signal].v - ref[signal].v)) <= 1e-9, signal
 
 
 def run_loop(*args, timeout=240):

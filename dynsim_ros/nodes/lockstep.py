@@ -96,22 +96,25 @@ def _streams(values, name):
         raise StartupError(str(err)) from None
 
 
-def lockstep_inputs(node, values, topics):
+def lockstep_inputs(node, values, topics, every=True):
     """
     Return ``{topic: CountedInput}`` for a lockstep node's input ``topics``.
+
+    With ``every`` false an input may have no stream: it has no producer in
+    the loop (a plant input nobody drives) and is left out of the result.
 
     Raises
     ------
     StartupError
         Without ``use_sim_time``, or when ``lockstep_inputs`` lacks one of
-        ``topics`` or names another topic.
+        ``topics`` (with ``every``) or names another topic.
 
     """
     if not node.get_parameter('use_sim_time').value:
         raise StartupError(str(ParameterError(
             'lockstep', True, 'true only together with use_sim_time true')))
     streams = _streams(values, 'lockstep_inputs')
-    for topic in topics:
+    for topic in topics if every else ():
         if topic not in streams:
             raise StartupError(str(ParameterError(
                 'lockstep_inputs', list(values['lockstep_inputs']),
@@ -122,7 +125,7 @@ def lockstep_inputs(node, values, topics):
             raise StartupError(str(ParameterError(
                 'lockstep_inputs', list(values['lockstep_inputs']),
                 f"streams of the node's input topics only ({', '.join(topics) or 'none'})")))
-    return {topic: CountedInput(streams[topic]) for topic in topics}
+    return {topic: CountedInput(streams[topic]) for topic in topics if topic in streams}
 
 
 class Follower:

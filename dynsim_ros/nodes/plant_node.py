@@ -141,7 +141,9 @@ class PlantNode(Node):
 
         self._follower = None
         if values['lockstep']:
-            self._counted = lockstep_inputs(self, values, self._input_names)
+            # An input without a stream has no producer in the loop: it keeps its
+            # failsafe value (a sample someone sends counts by arrival).
+            self._counted = lockstep_inputs(self, values, self._input_names, every=False)
             self._follower = Follower(self, values, self._h_ns, self._lockstep_ready,
                                       self._lockstep_frame, self._lockstep_restart)
         self._diag_timer = self.create_timer(
@@ -284,7 +286,7 @@ class PlantNode(Node):
 
     def _on_input(self, name, msg):
         """Input subscription: keep a valid sample, ignore and count a bad one."""
-        if self._follower is not None:
+        if self._follower is not None and name in self._counted:
             # Lockstep: the sample belongs to its producer's instant, by count; it is
             # in force just after that instant (so a frame at it still has the old one).
             instant = self._counted[name].add(msg.data)
