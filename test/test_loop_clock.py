@@ -117,8 +117,10 @@ def test_external_controller_that_cannot_match_is_one_clear_error():
         online.run(scenario, clock='lockstep', controller_command=command,
                    external_timeout=8.0)
     text = str(err.value)
+    # Which of the loop's command subscriptions is named first (the clock's, the plant's,
+    # the runner's) depends on discovery order; each refuses the best-effort publisher.
     assert text.startswith('the external controller did not connect within 8 s: waited for '
-                           'the subscription of /aircraft_pitch/'), text
+                           'the subscription of /'), text
     assert "on /aircraft_pitch/command to accept its publisher's QoS" in text, text
     assert text.endswith('(topics /aircraft_pitch/measurement, /aircraft_pitch/setpoint, '
                          '/aircraft_pitch/command)'), text

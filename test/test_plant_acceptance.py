@@ -593,7 +593,7 @@ def check_against_simulate(inst, job, j, table, counts):
 
 def check_diagnostics(inst, name, rejected):
     """Check keys, levels, identity and the period of one instance's diagnostics."""
-    kinds = ('input_age', 'input_stale', 'input_rejected')
+    kinds = ('input_age', 'input_stale', 'input_rejected', 'input_accepted', 'actuator_fault')
     keys = DIAGNOSTIC_KEYS | {f'{kind}.{n}' for kind in kinds for n in inst.inputs}
     arrivals = [a for a, _ in inst.diagnostics]
     for arrival, status in inst.diagnostics:

@@ -302,7 +302,12 @@ def run_nodes(factory, args=None, executor_class=None):
     nodes = []
     status = 0
     started = False
+    # The default executor is made while the context surely runs: one whose
+    # construction a SIGINT/SIGTERM interrupts prints rclpy's own traceback at exit.
+    executor = None
     try:
+        if executor_class is None:
+            executor = SingleThreadedExecutor()
         factory(nodes)
         started = True
     except (StartupError, ValueError) as err:
@@ -311,9 +316,9 @@ def run_nodes(factory, args=None, executor_class=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     try:
-        if started and nodes:
-            executor = (SingleThreadedExecutor() if executor_class is None
-                        else executor_class(nodes))
+        if started and nodes and rclpy.ok():
+            if executor is None:
+                executor = executor_class(nodes)
             for node in nodes:
                 executor.add_node(node)
             if executor_class is None:
