@@ -106,7 +106,9 @@ def test_tank_plant_with_config_and_namespace():
         client.spin_until(lambda: client.connected() or proc.poll() is not None,
                           what='the plant to come up')
         assert proc.poll() is None, stop(proc)[1]
-        client.spin_until(lambda: len(client.states) > 3, what='states')
+        # The level topic may connect a moment after the state topic: wait for both.
+        client.spin_until(lambda: len(client.states) > 3 and len(client.levels) > 3,
+                          what='states and levels')
         # Empty at start: the lab file's initial level (the default would be 1.2192 m).
         assert client.levels[0] == 0.0 and client.states[0].position[0] == 0.0
         inflow = 1e-3
