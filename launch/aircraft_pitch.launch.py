@@ -15,24 +15,9 @@ Arguments (``dynsim_ros.loop.launching.LAUNCH_ARGUMENTS``, ``doc/scenario.md``):
 a controller of yours in the loop.
 """
 
-from dynsim_ros.loop.launching import LAUNCH_ARGUMENTS, launch_nodes
-from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
-from launch.substitutions import LaunchConfiguration
-from launch_ros.actions import Node
-
-SCENARIO = 'aircraft_pitch'
-
-
-def _nodes(context):
-    """Return the nodes for the launch arguments' values."""
-    values = {arg: LaunchConfiguration(arg).perform(context) for arg, _, _ in LAUNCH_ARGUMENTS}
-    return [Node(**kwargs) for kwargs in launch_nodes(SCENARIO, **values)]
+from dynsim_ros.loop.launching import launch_description
 
 
 def generate_launch_description():
-    """Return the launch arguments and the scenario's nodes."""
-    return LaunchDescription(
-        [DeclareLaunchArgument(arg, default_value=default, description=meaning)
-         for arg, default, meaning in LAUNCH_ARGUMENTS]
-        + [OpaqueFunction(function=_nodes)])
+    """Return the launch arguments and the nodes of the scenario 'aircraft_pitch'."""
+    return launch_description('aircraft_pitch')

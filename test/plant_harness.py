@@ -15,6 +15,7 @@ import time
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray
 from dynsim_ros.nodes.plant_node import PlantNode
+from dynsim_ros.nodes.service_calls import call
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -146,9 +147,8 @@ class Harness:
 
     def call(self, client, request):
         """Call a service of the plant and return the response."""
-        future = client.call_async(request)
-        self.spin_until(future.done, what='a service response')
-        return future.result()
+        return call(lambda: client.call_async(request),
+                    lambda dt: self.executor.spin_once(timeout_sec=dt), 10.0, client.srv_name)
 
     def reset(self):
         """Call the plant's ``reset`` service."""

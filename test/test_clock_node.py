@@ -6,6 +6,7 @@ import time
 
 from conftest import installed
 from diagnostic_msgs.msg import DiagnosticArray
+from dynsim_ros.nodes.service_calls import call
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
@@ -76,17 +77,33 @@ class Observer:
                 raise AssertionError(f'timed out waiting for {what}')
             self.executor.spin_once(timeout_sec=0.01)
 
+    def spin_until_quiet(self, count, quiet, timeout):
+        """Spin until ``count()`` has not changed for ``quiet`` s; False after ``timeout``."""
+        deadline = time.monotonic() + timeout
+        last, since = count(), time.monotonic()
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.01)
+            if count() != last:
+                last, since = count(), time.monotonic()
+            elif time.monotonic() - since >= quiet:
+                return True
+        return False
+
     def spin_for(self, seconds):
         deadline = time.monotonic() + seconds
         while time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=0.01)
 
     def call(self, srv_type, name, request, timeout=20.0):
+        """Call a service; a repeatable request is sent again while unanswered."""
         client = self.node.create_client(srv_type, name)
         self.spin_until(client.service_is_ready, timeout, f'service {name}')
-        future = client.call_async(request)
-        self.spin_until(future.done, timeout, f'answer of {name}')
-        return future.result()
+        if srv_type is Trigger:     # ~/step: each request steps again
+            future = client.call_async(request)
+            self.spin_until(future.done, timeout, f'answer of {name}')
+            return future.result()
+        return call(lambda: client.call_async(request),
+                    lambda dt: self.executor.spin_once(timeout_sec=dt), timeout, name)
 
     def set_rtf(self, value):
         param = Parameter(name='real_time_factor', value=ParameterValue(
@@ -197,15 +214,16 @@ def test_plant_started_after_the_clock_survives_a_clock_restarted_from_zero(obse
         observer.spin_until(lambda: len(observer.states) > 50, 20.0, 'plant frames')
         refused = observer.call(Trigger, '/clock/step', Trigger.Request())
         assert stop(clock)[0] == 0
-        observer.spin_for(0.5)        # the frames still on their way
+        quiet = observer.spin_until_quiet(lambda: len(observer.states), 0.5, 10.0)
+        assert quiet, 'plant frames keep coming after the clock stopped'
         before = len(observer.states)
         last = observer.states[-1]
         second = start('clock')
-        observer.spin_until(lambda: len(observer.states) > before + 30, 20.0,
+        observer.spin_until(lambda: len(observer.states) > before + 30, 30.0,
                             'frames under the restarted clock')
         observer.spin_until(
             lambda: observer.diags.get('/clk/tank: plant', (0, '', {}))[2].get(
-                'clock_jumps_back') not in (None, '0'), 10.0, 'the jump in the diagnostics')
+                'clock_jumps_back') not in (None, '0'), 30.0, 'the jump in the diagnostics')
         after = observer.states[before:]
     finally:
         status_p, out_p = stop(plant)

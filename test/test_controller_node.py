@@ -8,6 +8,7 @@ import time
 from conftest import installed
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from dynsim_ros.nodes.controller_node import ControllerNode
+from dynsim_ros.nodes.service_calls import call
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -183,9 +184,9 @@ def _set(p, **params):
     """Set parameters through the parameter service; return the results."""
     client = AsyncParameterClient(p.node, 'controller')
     assert client.wait_for_services(timeout_sec=5.0)
-    future = client.set_parameters([Parameter(k, value=v) for k, v in params.items()])
-    assert p.spin_until(future.done)
-    return future.result().results
+    request = [Parameter(k, value=v) for k, v in params.items()]
+    return call(lambda: client.set_parameters(request),
+                lambda dt: p.executor.spin_once(timeout_sec=dt), 20.0, 'set_parameters').results
 
 
 def test_run_time_parameters_retune_or_are_rejected_with_reason(probe):

@@ -13,6 +13,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from dynsim_ros.nodes.sensor_node import SensorNode
+from dynsim_ros.nodes.service_calls import call
 from plant_harness import Harness, T0
 import pytest
 from rcl_interfaces.msg import Log
@@ -39,9 +40,9 @@ def ros():
 def set_remote(harness, client, **values):
     """Set parameters through the node's parameter service; return the results."""
     params = [Parameter(k, value=v) for k, v in values.items()]
-    future = client.set_parameters(params)
-    harness.spin_until(future.done, what='set_parameters')
-    return future.result().results
+    return call(lambda: client.set_parameters(params),
+                lambda dt: harness.executor.spin_once(timeout_sec=dt), 20.0,
+                'set_parameters').results
 
 
 def exact(level, inflows):
@@ -138,9 +139,10 @@ class SensorRig:
 
     def set_params(self, **values):
         """Set parameters through the parameter service; return the results."""
-        future = self.client.set_parameters([Parameter(k, value=v) for k, v in values.items()])
-        assert self.spin(5.0, future.done)
-        return future.result().results
+        request = [Parameter(k, value=v) for k, v in values.items()]
+        return call(lambda: self.client.set_parameters(request),
+                    lambda dt: self.executor.spin_once(timeout_sec=dt), 20.0,
+                    'set_parameters').results
 
     def measure(self, count):
         """Return the next ``count`` measurements."""

@@ -14,6 +14,7 @@ import time
 from conftest import installed
 from dynsim_ros.cli import simulate
 from dynsim_ros.models.tank import Tank
+from dynsim_ros.nodes import service_calls
 from dynsim_ros.numerics.integrators import make_integrator
 from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.simulation import Simulation
@@ -298,9 +299,9 @@ def test_fmu_plant_in_real_time_as_a_user_runs_it(fmus):
     pause = node.create_client(SetBool, '/fmu_rt/pause')
 
     def call(client, request):
-        future = client.call_async(request)
-        spin_until(executor, future.done, 30, 'a service response')
-        return future.result()
+        return service_calls.call(lambda: client.call_async(request),
+                                  lambda dt: executor.spin_once(timeout_sec=dt), 30.0,
+                                  client.srv_name)
 
     try:
         spin_until(executor, lambda: reset.service_is_ready() and pause.service_is_ready()

@@ -11,53 +11,57 @@ runner uses) and the clock plan.
 """
 
 import ast
+import inspect
 import os
 import pathlib
 
 from conftest import share
-from dynsim_ros.loop import clocked
+from dynsim_ros.loop import clocked, launching
 from dynsim_ros.loop.launching import LAUNCH_ARGUMENTS, launch_nodes, SETPOINT_NODE
 from dynsim_ros.loop.scenario import load_scenario, SCENARIO_NAMES
 import pytest
 
 LAUNCH = pathlib.Path(__file__).resolve().parent.parent / 'launch'
 
-#: Names each launch file imports, by module.
-IMPORTS = {('launch', 'LaunchDescription'), ('launch.actions', 'DeclareLaunchArgument'),
-           ('launch.actions', 'OpaqueFunction'), ('launch.substitutions', 'LaunchConfiguration'),
-           ('launch_ros.actions', 'Node'), ('dynsim_ros.loop.launching', 'LAUNCH_ARGUMENTS'),
-           ('dynsim_ros.loop.launching', 'launch_nodes')}
-
 #: Keyword arguments of launch_ros.actions.Node that launch_nodes may give.
 NODE_KEYWORDS = {'package', 'executable', 'name', 'namespace', 'parameters', 'remappings',
                  'output', 'arguments', 'ros_arguments', 'exec_name', 'respawn'}
 
 
-def _parse(name):
-    """Return the launch file's imports, SCENARIO constant and function names."""
-    tree = ast.parse((LAUNCH / f'{name}.launch.py').read_text())
-    imports = {(node.module, alias.name) for node in ast.walk(tree)
-               if isinstance(node, ast.ImportFrom) for alias in node.names}
-    constants = {t.id: ast.literal_eval(node.value) for node in tree.body
-                 if isinstance(node, ast.Assign) for t in node.targets}
-    funcs = {f.name: f for f in tree.body if isinstance(f, ast.FunctionDef)}
-    return imports, constants, funcs
+def _functions(tree):
+    """Return ``{name: FunctionDef}`` of a module's top-level functions."""
+    return {f.name: f for f in tree.body if isinstance(f, ast.FunctionDef)}
 
 
 @pytest.mark.parametrize('name', SCENARIO_NAMES)
-def test_launch_file_declares_the_arguments_and_uses_the_recipe(name):
-    """Each launch file: the arguments, launch_nodes of its own scenario, Node per entry."""
-    imports, constants, funcs = _parse(name)
-    assert IMPORTS <= imports
-    assert constants == {'SCENARIO': name}
-    assert set(funcs) == {'generate_launch_description', '_nodes'}
-    text = ast.unparse(funcs['generate_launch_description'])
+def test_launch_file_returns_the_recipe_of_its_own_scenario(name):
+    """Each launch file: generate_launch_description() is launch_description(<its scenario>)."""
+    tree = ast.parse((LAUNCH / f'{name}.launch.py').read_text())
+    imports = {(node.module, alias.name) for node in ast.walk(tree)
+               if isinstance(node, ast.ImportFrom) for alias in node.names}
+    assert imports == {('dynsim_ros.loop.launching', 'launch_description')}
+    funcs = _functions(tree)
+    assert set(funcs) == {'generate_launch_description'}
+    [body] = [s for s in funcs['generate_launch_description'].body
+              if not isinstance(s, ast.Expr)]
+    assert ast.unparse(body) == f"return launch_description('{name}')"
+
+
+def test_launch_description_declares_the_arguments_and_a_node_per_entry():
+    """The one recipe: every launch argument declared, a Node per launch_nodes entry."""
+    tree = ast.parse(inspect.getsource(launching.launch_description))
+    imports = {(node.module, alias.name) for node in ast.walk(tree)
+               if isinstance(node, ast.ImportFrom) for alias in node.names}
+    assert imports == {('launch', 'LaunchDescription'), ('launch.actions', 'DeclareLaunchArgument'),
+                       ('launch.actions', 'OpaqueFunction'),
+                       ('launch.substitutions', 'LaunchConfiguration'),
+                       ('launch_ros.actions', 'Node')}
+    text = ast.unparse(tree)
     assert 'DeclareLaunchArgument(arg, default_value=default, description=meaning)' in text
     assert 'for arg, default, meaning in LAUNCH_ARGUMENTS' in text
-    assert 'OpaqueFunction(function=_nodes)' in text
-    nodes = ast.unparse(funcs['_nodes'])
-    assert 'LaunchConfiguration(arg).perform(context) for arg, _, _ in LAUNCH_ARGUMENTS' in nodes
-    assert 'Node(**kwargs) for kwargs in launch_nodes(SCENARIO, **values)' in nodes
+    assert 'OpaqueFunction(function=nodes)' in text
+    assert 'LaunchConfiguration(arg).perform(context) for arg, _, _ in LAUNCH_ARGUMENTS' in text
+    assert 'Node(**kwargs) for kwargs in launch_nodes(scenario_name, **values)' in text
 
 
 def test_arguments_are_the_ones_ros_users_expect():

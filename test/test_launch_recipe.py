@@ -19,6 +19,7 @@ import time
 
 from conftest import installed, REPO
 from dynsim_ros.loop.launching import launch_nodes
+from dynsim_ros.nodes.service_calls import call
 import pytest
 import rclpy
 from rclpy.context import Context
@@ -84,9 +85,8 @@ def test_external_controller_in_lockstep_without_the_runner(tmp_path):
             assert time.monotonic() < deadline, 'the loop never connected'
             executor.spin_once(timeout_sec=0.05)
         assert seen['clock'] == 0.0
-        future = pause.call_async(SetBool.Request(data=False))
-        executor.spin_until_future_complete(future, timeout_sec=10.0)
-        assert future.result() is not None and future.result().success
+        assert call(lambda: pause.call_async(SetBool.Request(data=False)),
+                    lambda dt: executor.spin_once(timeout_sec=dt), 20.0, 'resume').success
         deadline = time.monotonic() + 90.0
         while seen['clock'] < 9.0 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)

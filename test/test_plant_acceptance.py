@@ -38,6 +38,7 @@ import time
 from conftest import installed, share
 from diagnostic_msgs.msg import DiagnosticArray
 from dynsim_ros.models import MODELS
+from dynsim_ros.nodes.service_calls import RESEND_PERIOD
 import numpy as np
 from plant_harness import spin_for, spin_until, stamp_ns
 import pytest
@@ -212,10 +213,26 @@ class Shell:
         """Spin until ``condition()`` holds; fail after ``timeout`` s."""
         spin_until(self.executor, condition, timeout, what, step=0.005)
 
-    def wait(self, futures, what):
-        """Wait for every future; return their results."""
-        self.spin_until(lambda: all(f.done() for f in futures), what=what)
-        return [f.result() for f in futures]
+    def call(self, senders, what, timeout=40.0):
+        """
+        Send repeatable requests at once (``send() -> future`` each); return the answers.
+
+        A request unanswered after ``RESEND_PERIOD`` is sent again (a reply can be lost
+        while discovery is incomplete: ``dynsim_ros.nodes.service_calls``).
+        """
+        futures = [[send()] for send in senders]
+        deadline = time.monotonic() + timeout
+        while True:
+            resend_at = time.monotonic() + RESEND_PERIOD
+            self.spin_until(lambda: all(any(f.done() for f in sent) for sent in futures)
+                            or time.monotonic() > min(resend_at, deadline),
+                            timeout=timeout, what=what)
+            if all(any(f.done() for f in sent) for sent in futures):
+                return [next(f for f in sent if f.done()).result() for sent in futures]
+            assert time.monotonic() < deadline, f'timed out waiting for {what}'
+            for send, sent in zip(senders, futures):
+                if not any(f.done() for f in sent):
+                    sent.append(send())
 
 
 class Instance:
@@ -344,9 +361,9 @@ class Case:
         self.bad = [math.nan, math.inf] + ([low - 1e-3] if math.isfinite(low) else [])
 
 
-def _all_succeed(shell, futures, what):
+def _all_succeed(shell, senders, what):
     """Wait for service calls; assert every response is a success."""
-    for response in shell.wait(futures, what):
+    for response in shell.call(senders, what):
         assert response.success, (what, response.message)
 
 
@@ -368,8 +385,8 @@ def test_preset_in_real_time_root_and_namespace(shell, tmp_path, index):
         case = Case(shell, index)
         insts.extend(case.pair)
         shell.spin_until(lambda: all(i.connected() for i in insts), what='the plants to come up')
-        _all_succeed(shell, [i.reset_client.call_async(Trigger.Request()) for i in insts],
-                     'reset')
+        _all_succeed(shell, [lambda i=i: i.reset_client.call_async(Trigger.Request())
+                             for i in insts], 'reset')
         shell.spin_for(0.1)
         for inst in insts:
             inst.publish(case.name, case.steps[inst])
@@ -382,17 +399,17 @@ def test_preset_in_real_time_root_and_namespace(shell, tmp_path, index):
         shell.spin_for(0.15)
         # ros2 param set: a valid model parameter.
         pname, pvalue = case.change
-        futures = [i.param_client.set_parameters([Parameter(pname, value=pvalue)])
+        senders = [lambda i=i: i.param_client.set_parameters([Parameter(pname, value=pvalue)])
                    for i in insts]
-        for result in shell.wait(futures, 'set_parameters'):
+        for result in shell.call(senders, 'set_parameters'):
             assert result.results[0].successful, result.results[0].reason
         shell.spin_until(lambda: all(_frames_after_change(i, case) >= 6 for i in insts),
                          what='frames with the change')
         # Invalid ones: refused with a reason naming parameter, value and what is allowed.
         for pname, pvalue in case.invalid:
-            futures = [i.param_client.set_parameters([Parameter(pname, value=pvalue)])
-                       for i in insts]
-            for result in shell.wait(futures, 'set_parameters'):
+            senders = [lambda i=i, n=pname, v=pvalue:
+                       i.param_client.set_parameters([Parameter(n, value=v)]) for i in insts]
+            for result in shell.call(senders, 'set_parameters'):
                 outcome = result.results[0]
                 assert not outcome.successful, (pname, pvalue)
                 for word in (f"'{pname}'", repr(pvalue), 'allowed'):
@@ -400,7 +417,7 @@ def test_preset_in_real_time_root_and_namespace(shell, tmp_path, index):
         # ... and the values in force are the valid ones (ros2 param get).
         names = sorted({pname for pname, _ in case.invalid})
         for inst in insts:
-            got = shell.wait([inst.param_client.get_parameters(names)], 'get')[0]
+            got = shell.call([lambda: inst.param_client.get_parameters(names)], 'get')[0]
             current = {**inst.params, case.change[0]: case.change[1], 'integrator': 'rk4'}
             for pname, pvalue in zip(names, got.values):
                 kept, expected = parameter_value_to_python(pvalue), current[pname]
@@ -408,7 +425,7 @@ def test_preset_in_real_time_root_and_namespace(shell, tmp_path, index):
                     kept, expected = list(kept), list(expected)
                 assert kept == expected, (inst.fqn, pname, kept)
         # ros2 service call pause true / false.
-        _all_succeed(shell, [i.pause_client.call_async(SetBool.Request(data=True))
+        _all_succeed(shell, [lambda i=i: i.pause_client.call_async(SetBool.Request(data=True))
                              for i in insts], 'pause')
         _drain(shell, insts)
         counts = {i: (len(i.states), {n: len(v) for n, v in i.values.items()}) for i in insts}
@@ -429,14 +446,14 @@ def test_preset_in_real_time_root_and_namespace(shell, tmp_path, index):
         # resumed_at and reset_at are when the requests went out: the plant acts on them
         # at once, however late the busy test executor gets to the responses.
         resumed_at = time.time()
-        _all_succeed(shell, [i.pause_client.call_async(SetBool.Request(data=False))
+        _all_succeed(shell, [lambda i=i: i.pause_client.call_async(SetBool.Request(data=False))
                              for i in insts], 'resume')
         shell.spin_until(lambda: all(len(segments(i.states)) >= 3
                                      and len(segments(i.states)[2]) >= 20 for i in insts),
                          what='frames after the resume')
         reset_at = time.time()
-        _all_succeed(shell, [i.reset_client.call_async(Trigger.Request()) for i in insts],
-                     'reset')
+        _all_succeed(shell, [lambda i=i: i.reset_client.call_async(Trigger.Request())
+                             for i in insts], 'reset')
         shell.spin_until(lambda: all(len(segments(i.states)) >= 4 for i in insts),
                          what='frames after the reset')
         # Diagnostics at about 1 Hz, with the rejected samples counted.

@@ -13,6 +13,7 @@ import subprocess
 import time
 
 from conftest import installed, share
+from dynsim_ros.nodes.service_calls import call
 from plant_harness import spin_for, spin_until, stamp_ns
 import pytest
 import rclpy
@@ -87,9 +88,8 @@ class Client:
 
     def call(self, client, request):
         """Call a service; return the response."""
-        future = client.call_async(request)
-        self.spin_until(future.done, what='a service response')
-        return future.result()
+        return call(lambda: client.call_async(request),
+                    lambda dt: self.executor.spin_once(timeout_sec=dt), 20.0, client.srv_name)
 
     def close(self):
         """Destroy the node."""

@@ -10,6 +10,7 @@ integrated with ``zoh`` and held inputs is exact,
 import math
 import time
 
+from dynsim_ros.nodes.service_calls import call
 from plant_harness import Harness, T0
 import pytest
 from rcl_interfaces.msg import Log
@@ -142,9 +143,9 @@ def test_parameter_rejected_at_run_time_keeps_old_value(tank):
     ]
     run_frames(tank, 0, 0)
     for param, words in cases:
-        future = client.set_parameters([param])
-        tank.spin_until(future.done, what='set_parameters')
-        result = future.result().results[0]
+        result = call(lambda: client.set_parameters([param]),
+                      lambda dt: tank.executor.spin_once(timeout_sec=dt), 20.0,
+                      'set_parameters').results[0]
         assert not result.successful, param.name
         for word in words:
             assert word in result.reason, result.reason

@@ -18,6 +18,7 @@ import time
 
 from conftest import installed
 from diagnostic_msgs.msg import DiagnosticArray
+from dynsim_ros.nodes.service_calls import call
 from plant_harness import Harness, T0
 import pytest
 from rcl_interfaces.msg import Log, ParameterType
@@ -60,10 +61,8 @@ class Prober:
         client = self.node.create_client(srv_type, service)
         try:
             assert client.wait_for_service(timeout_sec=timeout), f'{service} not up'
-            future = client.call_async(request)
-            self.executor.spin_until_future_complete(future, timeout_sec=timeout)
-            assert future.done(), f'no answer from {service}'
-            return future.result()
+            return call(lambda: client.call_async(request),
+                        lambda dt: self.executor.spin_once(timeout_sec=dt), timeout, service)
         finally:
             self.node.destroy_client(client)
 

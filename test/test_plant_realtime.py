@@ -15,6 +15,7 @@ import time
 
 from conftest import installed
 from diagnostic_msgs.msg import DiagnosticArray
+from dynsim_ros.nodes.service_calls import call
 from dynsim_ros.runtime.plant_health import RTF_TOLERANCE
 from plant_harness import spin_for, spin_until, stamp_ns
 import pytest
@@ -175,13 +176,13 @@ def test_pause_resume_without_burst(plant):
     """Paused 0.7 s: no frame stamped in the pause; resumed: frames from now on, no burst."""
     _, listener = plant
     listener.spin_until(listener.pause.service_is_ready, what='the pause service')
-    future = listener.pause.call_async(SetBool.Request(data=True))
-    listener.spin_until(future.done, what='pause')
+    call(lambda: listener.pause.call_async(SetBool.Request(data=True)),
+         lambda dt: listener.executor.spin_once(timeout_sec=dt), 20.0, 'pause')
     paused_at = time.time()  # the plant has paused by now
     listener.spin_for(0.7)  # the pause itself, not a wait for anything
     resumed = time.time()
-    future = listener.pause.call_async(SetBool.Request(data=False))
-    listener.spin_until(future.done, what='resume')
+    call(lambda: listener.pause.call_async(SetBool.Request(data=False)),
+         lambda dt: listener.executor.spin_once(timeout_sec=dt), 20.0, 'resume')
     listener.spin_until(lambda: _latest_stamp(listener) >= resumed + 0.3, what='0.3 s of frames')
     stamps = [stamp_ns(m.header.stamp) for m in listener.states]
     # No frame is stamped inside the pause: a catch-up burst would stamp the

@@ -128,15 +128,19 @@ def test_plant_killed_sensor_warns_restarted_plant_runs_the_loop_again(rig):
     """SIGKILL the plant: the sensor's input goes stale (WARN); a new plant starts over."""
     killed = time.monotonic()
     before = rig.frame_gaps(STEP_NS)
+    frames_before = int(rig.status_since('plant', 0)[-1][2]['frames_run'])
     rig.kill('plant')
     rig.wait(lambda: _status(rig, 'sensor', killed + 0.5, lambda s: s[0] == 1
                              and 'stale' in s[1]), 10.0, "the sensor's stale WARN")
     warned = _arrival(rig, 'sensor', killed, lambda s: s[0] == 1 and 'stale' in s[1])
     restarted = time.monotonic()
     rig.start('plant')
-    # The new plant starts at its initial (empty) level and the loop fills it again.
-    rig.wait(lambda: any(v < 0.01 for v in rig.values_since(restarted)), 45.0,
-             'the restarted plant at its initial level')
+    # The new plant starts over (its frames counted from 0 again) at its initial (empty)
+    # level, and the loop fills it again.  Its first frames may come before the probe has
+    # discovered it, so the start is read from its diagnostics, not from the level.
+    rig.wait(lambda: _status(rig, 'plant', restarted,
+                             lambda s: int(s[2]['frames_run']) < frames_before), 45.0,
+             'a status of the restarted plant')
     _recovers(rig, restarted)
     print(f'\nplant killed: sensor stale WARN after {warned - killed:.2f} s; level back '
           f'within 10 % {time.monotonic() - restarted:.2f} s after the restart')

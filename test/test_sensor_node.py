@@ -18,6 +18,7 @@ from builtin_interfaces.msg import Time
 from conftest import installed
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from dynsim_ros.nodes.sensor_node import SensorNode
+from dynsim_ros.nodes.service_calls import call
 import pytest
 from rcl_interfaces.srv import SetParameters
 import rclpy
@@ -90,10 +91,10 @@ class Harness:
         assert self.spin(10.0, client.service_is_ready)
         request = SetParameters.Request(
             parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
-        future = client.call_async(request)
-        assert self.spin(10.0, future.done)
+        answer = call(lambda: client.call_async(request),
+                      lambda dt: self.executor.spin_once(timeout_sec=dt), 20.0, 'set_parameters')
         self.probe.destroy_client(client)
-        return future.result().results
+        return answer.results
 
     def close(self):
         """Tear everything down."""

@@ -1,10 +1,11 @@
 """
 What a scenario's launch file starts, without launch_ros: the nodes and their settings.
 
-``launch/<scenario>.launch.py`` declares :data:`LAUNCH_ARGUMENTS` and turns
-each entry of :func:`launch_nodes` into a ``launch_ros.actions.Node``; the
-recipe lives here, so the launch files and ``loop`` start the same nodes
-with the same parameters (the clock plan of :mod:`dynsim_ros.loop.clocked`).
+``launch/<scenario>.launch.py`` returns :func:`launch_description` of its
+scenario: the :data:`LAUNCH_ARGUMENTS` declared, and each entry of
+:func:`launch_nodes` as a ``launch_ros.actions.Node``.  The recipe lives
+here, so the launch files and ``loop`` start the same nodes with the same
+parameters (the clock plan of :mod:`dynsim_ros.loop.clocked`).
 Manual: ``doc/scenario.md`` (section "Launch files").
 """
 
@@ -154,3 +155,28 @@ def _node(executable, name, namespace, parameters, remaps=()):
     return {'package': 'dynsim_ros', 'executable': executable, 'name': name,
             'namespace': namespace or '/', 'parameters': parameters,
             'remappings': [tuple(r) for r in remaps], 'output': 'screen'}
+
+
+def launch_description(scenario_name):
+    """
+    Return the ``launch.LaunchDescription`` of a scenario's launch file.
+
+    It declares :data:`LAUNCH_ARGUMENTS` and, once launch knows their
+    values, starts a ``launch_ros.actions.Node`` for each entry of
+    :func:`launch_nodes`.  launch and launch_ros are imported here, not at
+    the top, so that the rest of this module runs without them.
+    """
+    from launch import LaunchDescription
+    from launch.actions import DeclareLaunchArgument, OpaqueFunction
+    from launch.substitutions import LaunchConfiguration
+    from launch_ros.actions import Node
+
+    def nodes(context):
+        values = {arg: LaunchConfiguration(arg).perform(context)
+                  for arg, _, _ in LAUNCH_ARGUMENTS}
+        return [Node(**kwargs) for kwargs in launch_nodes(scenario_name, **values)]
+
+    return LaunchDescription(
+        [DeclareLaunchArgument(arg, default_value=default, description=meaning)
+         for arg, default, meaning in LAUNCH_ARGUMENTS]
+        + [OpaqueFunction(function=nodes)])

@@ -28,6 +28,7 @@ from dynsim_ros.loop.monitor import lacking, MonitorThread
 from dynsim_ros.loop.processes import command_line, executable, NodeProcess, OnlineError
 from dynsim_ros.loop.scenario import NodeLaunch
 from dynsim_ros.loop.traces import Series, Trace
+from dynsim_ros.nodes.service_calls import call
 from dynsim_ros.settings import plant as plant_settings
 import numpy as np
 from rclpy.parameter import Parameter
@@ -95,6 +96,18 @@ class _Run:
                 raise OnlineError(
                     f'node {proc.name} ({proc.launch.executable}) exited with status {status} '
                     f'before the run ended: {proc.error_line()} (log: {proc.log_path})')
+
+    def advance(self, seconds):
+        """Let the monitor's thread take messages for ``seconds``, watching the nodes."""
+        self.check_processes()
+        time.sleep(seconds)
+
+    def call(self, send, timeout, what):
+        """Send a repeatable request until it is answered; return the answer."""
+        try:
+            return call(send, self.advance, timeout, what)
+        except TimeoutError as err:
+            raise OnlineError(str(err)) from None
 
     def wait(self, condition, timeout, what):
         """Wait until ``condition()`` is true, watching the nodes; raise on timeout."""
@@ -177,8 +190,8 @@ class _Run:
     def run_clock(self):
         """Let the paused clock run (every node is connected)."""
         time.sleep(EXTERNAL_SETTLE_TIME if self.plan.controller == 'external' else SETTLE_TIME)
-        future = self.pause_client.call_async(SetBool.Request(data=False))
-        self.wait(future.done, START_TIMEOUT, 'the clock to start')
+        self.call(lambda: self.pause_client.call_async(SetBool.Request(data=False)),
+                  START_TIMEOUT, 'the clock (resume)')
         self.started_wall = time.monotonic()
 
     def plant_received(self, input_name, before=None):
@@ -210,11 +223,11 @@ class _Run:
     def set_parameters(self, role, params):
         """Set ``params`` on the running node of ``role`` (a scheduled fault); raise if refused."""
         fqn, client = self.parameter_client(role)
-        future = client.set_parameters([
-            Parameter(k, value=list(v) if isinstance(v, tuple) else v)
-            for k, v in params.items()])
-        self.wait(future.done, START_TIMEOUT, f'{fqn} to answer a parameter change')
-        for name, result in zip(params, future.result().results):
+        request = [Parameter(k, value=list(v) if isinstance(v, tuple) else v)
+                   for k, v in params.items()]
+        answer = self.call(lambda: client.set_parameters(request), START_TIMEOUT,
+                           f'{fqn} (a parameter change)')
+        for name, result in zip(params, answer.results):
             if not result.successful:
                 raise OnlineError(f'{fqn} refused the scheduled {name}: {result.reason}')
 
@@ -230,10 +243,12 @@ class _Run:
         """
         if self.pause_client is None or self.started_wall is None:
             return
-        future = self.pause_client.call_async(SetBool.Request(data=True))
         deadline = time.monotonic() + QUIET_TIMEOUT
-        while not future.done() and time.monotonic() < deadline:
-            time.sleep(0.01)
+        try:
+            call(lambda: self.pause_client.call_async(SetBool.Request(data=True)),
+                 time.sleep, QUIET_TIMEOUT, 'the clock (pause)')
+        except TimeoutError:
+            pass  # the traffic is waited for all the same
         counts = None
         while time.monotonic() < deadline:
             now = [len(self.monitor.records[key]) for key in TRAFFIC]

@@ -12,6 +12,7 @@ recorded.  Manual: ``doc/recording.md``.
 import importlib
 import time
 
+from dynsim_ros.nodes import service_calls
 from dynsim_ros.recording.bag import qos_dict
 from dynsim_ros.runtime import topics
 from rclpy.node import Node
@@ -43,11 +44,11 @@ def fetch_parameters(node, fqn, timeout=2.0):
         try:
             if not client.wait_for_service(timeout_sec=timeout):
                 return None
-            future = client.call_async(request)
-            deadline = time.monotonic() + timeout
-            while not future.done() and time.monotonic() < deadline:
-                time.sleep(0.005)
-            return future.result() if future.done() else None
+            try:
+                return service_calls.call(lambda: client.call_async(request), time.sleep,
+                                          timeout, f'{fqn}/{name}', resend=timeout / 4)
+            except TimeoutError:
+                return None
         finally:
             node.destroy_client(client)
     listed = call(ListParameters, 'list_parameters', ListParameters.Request())
