@@ -52,7 +52,8 @@ def test_launch_description_declares_the_arguments_and_a_node_per_entry():
     tree = ast.parse(inspect.getsource(launching.launch_description))
     imports = {(node.module, alias.name) for node in ast.walk(tree)
                if isinstance(node, ast.ImportFrom) for alias in node.names}
-    assert imports == {('launch', 'LaunchDescription'), ('launch.actions', 'DeclareLaunchArgument'),
+    assert imports == {('launch', 'LaunchDescription'),
+                       ('launch.actions', 'DeclareLaunchArgument'),
                        ('launch.actions', 'OpaqueFunction'),
                        ('launch.substitutions', 'LaunchConfiguration'),
                        ('launch_ros.actions', 'Node')}

@@ -62,7 +62,7 @@ from dynsim_ros.metrics import peak_abs
 from dynsim_ros.numerics.signals import Signal
 from dynsim_ros.sensors.sensor_model import SensorModel
 from dynsim_ros.settings import controller as controller_settings
-from dynsim_ros.settings import plant as plant_settings
+from dynsim_ros.settings import plant as plant_settings, signal_source
 from dynsim_ros.settings.params import validate_all
 from dynsim_ros.settings.plant_setup import setup_plant
 from dynsim_ros.settings.trigger import TRIGGERS
@@ -99,6 +99,13 @@ def build_controller(scenario):
     return cls(**{k: v for k, v in values.items() if k in names})
 
 
+def disturbance(scenario):
+    """Return the signal node's profile as a Signal, or None without a disturbance input."""
+    if not scenario.disturbance_input:
+        return None
+    return Signal(scenario.params['signal'].get('profile', signal_source.DEFAULTS['profile']))
+
+
 def build_sensor(scenario):
     """Return the scenario's :class:`SensorModel` (its own parameters only)."""
     names = {p.name for p in SensorModel.parameters}
@@ -125,8 +132,7 @@ def check(scenario):
     build_actuators(scenario, setup.model)
     build_sensor(scenario)
     build_controller(scenario)
-    if scenario.disturbance_input:
-        Signal(scenario.params['signal'].get('profile', 'const:0'))
+    disturbance(scenario)
     return setup
 
 
@@ -212,8 +218,7 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
     sensor = build_sensor(scenario)
     controller = build_controller(scenario)
     setpoint = scenario.setpoint_signal
-    signal = Signal(scenario.params['signal']['profile']) if scenario.disturbance_input \
-        else None
+    signal = disturbance(scenario)
     h = scenario.step_size
     k_sensor, k_control = _ratio(scenario, 'sensor'), _ratio(scenario, 'controller')
     k_signal = _ratio(scenario, 'signal') if signal is not None else 1

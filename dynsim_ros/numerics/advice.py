@@ -25,7 +25,8 @@ from dynsim_ros.numerics.integrators import HOST_INTEGRATORS, IntegratorError, I
 from dynsim_ros.numerics.integrators.root_error import (
     input_error, input_limited_step, mode_errors, split_zero, target_step, worst_error)
 from dynsim_ros.numerics.integrators.stability import max_stable_step
-from dynsim_ros.numerics.policies import make_policy, PolicyError, STREAM_POLICIES
+from dynsim_ros.numerics.policies import (
+    DEFAULT_POLICY, make_policy, PolicyError, STREAM_POLICIES)
 from dynsim_ros.settings.params import Param
 import numpy as np
 
@@ -222,7 +223,7 @@ def _judge(integrator, model, eigenvalues, step_size, target, policy, bandwidth,
         evaluations, gain, step, recommended)
 
 
-def advise(model, eigenvalues, step_size, target=TARGET_ERROR.default, policy='hold',
+def advise(model, eigenvalues, step_size, target=TARGET_ERROR.default, policy=DEFAULT_POLICY,
            bandwidth=None, x=None, u=None, step_range=(0.0, math.inf)):
     """
     Judge every integrator on ``model`` and recommend one.

@@ -21,6 +21,7 @@ with :meth:`InputPolicy.record`, then the integrator calls
 """
 
 from dynsim_ros.numerics.integrators import INTEGRATORS
+from dynsim_ros.settings.params import lookup
 import numpy as np
 
 
@@ -183,7 +184,11 @@ class Exact(InputPolicy):
 #: Policies a node can use (all but ``exact``), by name.
 STREAM_POLICIES = {cls.name: cls for cls in (
     Hold, Subframe, ExtrapolateLinear, ExtrapolateQuadratic, Delay)}
-POLICY_NAMES = tuple(STREAM_POLICIES) + ('exact',)
+#: Every policy by name: the stream policies and ``exact`` (offline only).
+POLICIES = {**STREAM_POLICIES, Exact.name: Exact}
+POLICY_NAMES = tuple(POLICIES)
+#: The policy of a plant node (and of ``advise``) unless another is chosen.
+DEFAULT_POLICY = Hold.name
 
 
 def make_policy(name, function=None):
@@ -199,14 +204,11 @@ def make_policy(name, function=None):
         without a function.
 
     """
-    if name == 'exact':
-        if function is None:
-            raise ValueError("input policy 'exact' needs the input as a known function "
-                             'of time (offline only); a node uses one of '
-                             + ', '.join(STREAM_POLICIES))
-        return Exact(function)
-    try:
-        return STREAM_POLICIES[name]()
-    except KeyError:
-        raise ValueError(f"unknown input policy '{name}'; valid policies: "
-                         f"{', '.join(POLICY_NAMES)}") from None
+    cls = lookup(POLICIES, name, 'input policy', 'policies')
+    if cls is not Exact:
+        return cls()
+    if function is None:
+        raise ValueError("input policy 'exact' needs the input as a known function "
+                         'of time (offline only); a node uses one of '
+                         + ', '.join(STREAM_POLICIES))
+    return Exact(function)

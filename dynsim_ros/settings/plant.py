@@ -11,7 +11,7 @@ import dataclasses
 from dynsim_ros.faults.actuator import ACTUATOR_FAULT_KEYS, actuator_parameters
 from dynsim_ros.models import model_class
 from dynsim_ros.numerics.integrators import INTEGRATORS
-from dynsim_ros.numerics.policies import STREAM_POLICIES
+from dynsim_ros.numerics.policies import DEFAULT_POLICY, STREAM_POLICIES
 from dynsim_ros.runtime import topics
 from dynsim_ros.settings.params import Param, validate_all
 
@@ -24,7 +24,7 @@ NODE_PARAMETERS = (
     Param('substeps', 1, 'integration steps per frame, each of step_size / substeps '
           '(the stability check uses that inner step)', kind='int', minimum=1,
           maximum=10_000, read_only=True),
-    Param('input_policy', 'hold', 'how the integrator stages get their inputs from the '
+    Param('input_policy', DEFAULT_POLICY, 'how the integrator stages get their inputs from the '
           'samples', kind='str', choices=tuple(STREAM_POLICIES)),
     Param('publish_every', 1, 'publish every k-th frame', kind='int', minimum=1,
           maximum=1_000_000),

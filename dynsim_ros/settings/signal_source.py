@@ -11,6 +11,10 @@ NODE_PARAMETERS = (
 )
 
 
+#: Default value of each parameter.
+DEFAULTS = {spec.name: spec.default for spec in NODE_PARAMETERS}
+
+
 def all_parameters():
     """Return every parameter the signal node declares."""
     return NODE_PARAMETERS

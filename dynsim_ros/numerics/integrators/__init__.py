@@ -13,6 +13,7 @@ from dynsim_ros.numerics.integrators.rtam import RTAM2
 from dynsim_ros.numerics.integrators.runge_kutta import (
     Euler, Heun, KuttaRK3, Midpoint, RealTimeRK3, RK4)
 from dynsim_ros.numerics.integrators.zoh import ZeroOrderHold
+from dynsim_ros.settings.params import lookup
 
 INTEGRATORS = {cls.name: cls for cls in (
     Euler, Midpoint, Heun, RealTimeRK3, KuttaRK3, RK4, AB2, AB3, AB4, RTAM2, ZeroOrderHold,
@@ -36,9 +37,4 @@ def make_integrator(name):
         For an unknown name; the message lists the valid names.
 
     """
-    try:
-        return INTEGRATORS[name]()
-    except KeyError:
-        raise ValueError(
-            f"unknown integrator '{name}'; valid integrators: {', '.join(INTEGRATORS)}"
-        ) from None
+    return lookup(INTEGRATORS, name, 'integrator')()
