@@ -132,6 +132,24 @@ def share(*parts):
     return str(INSTALL.joinpath('share', 'dynsim_ros', *parts))
 
 
+@pytest.fixture(scope='module')
+def ros_module():
+    """Initialise rclpy (its default context) for one test module; shut it down after."""
+    import rclpy
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+@pytest.fixture
+def ros():
+    """Initialise rclpy (its default context) for one test; shut it down after."""
+    import rclpy
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
 @pytest.fixture(scope='session')
 def fmus(tmp_path_factory):
     """Return ``{variant: path}`` of the test FMUs, built once per session (test/fmu_build.py)."""

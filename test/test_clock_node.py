@@ -221,9 +221,15 @@ def test_plant_started_after_the_clock_survives_a_clock_restarted_from_zero(obse
         second = start('clock')
         observer.spin_until(lambda: len(observer.states) > before + 30, 30.0,
                             'frames under the restarted clock')
-        observer.spin_until(
-            lambda: observer.diags.get('/clk/tank: plant', (0, '', {}))[2].get(
-                'clock_jumps_back') not in (None, '0'), 30.0, 'the jump in the diagnostics')
+        try:
+            observer.spin_until(
+                lambda: observer.diags.get('/clk/tank: plant', (0, '', {}))[2].get(
+                    'clock_jumps_back') not in (None, '0'), 30.0, 'the jump in the diagnostics')
+        except AssertionError as err:
+            status_p, out_p = stop(plant)
+            raise AssertionError(f"{err}; the plant's last status: "
+                                 f"{observer.diags.get('/clk/tank: plant')}; exit status "
+                                 f'{status_p}, output:\n{out_p}') from None
         after = observer.states[before:]
     finally:
         status_p, out_p = stop(plant)

@@ -19,14 +19,6 @@ from std_msgs.msg import Float64
 pytestmark = pytest.mark.ros
 
 
-@pytest.fixture
-def ros():
-    """Initialise rclpy for one test and shut it down afterwards."""
-    rclpy.init()
-    yield
-    rclpy.try_shutdown()
-
-
 class Probe:
     """A test node around a controller node: publishes inputs, records outputs."""
 

@@ -23,18 +23,10 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import Float64
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.usefixtures('ros_module')]
 
 AREA, RESISTANCE, LEVEL0 = 0.01, 400.0, 0.1
 H, H_NS = 0.05, 50_000_000
-
-
-@pytest.fixture(scope='module', autouse=True)
-def ros():
-    """Initialise rclpy for this module."""
-    rclpy.init()
-    yield
-    rclpy.shutdown()
 
 
 def set_remote(harness, client, **values):

@@ -21,10 +21,9 @@ from dynsim_ros.numerics.simulation import Simulation
 import numpy as np
 from plant_harness import drive, Harness, T0
 import pytest
-import rclpy
 from rclpy.parameter import Parameter
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.usefixtures('ros_module')]
 
 H = 0.05
 FRAMES = 30
@@ -32,14 +31,6 @@ FRAMES = 30
 CHANGES = {0: 1e-3, 11: 4e-3}
 SPEC = 'step:0.001,0.004,0.525'
 TANK = {'area': 0.01, 'resistance': 400.0, 'initial_level': 0.2}
-
-
-@pytest.fixture(scope='module', autouse=True)
-def ros():
-    """Initialise rclpy for this module."""
-    rclpy.init()
-    yield
-    rclpy.shutdown()
 
 
 def _simulate(tmp_path, path, integrator, policy='hold'):

@@ -21,7 +21,6 @@ from dynsim_ros.settings.params import ParameterError
 import numpy as np
 from plant_harness import Harness, T0
 import pytest
-import rclpy
 
 #: Every input of every plant: (plant, input, default range, parameter).
 DEFAULT_RANGES = [
@@ -159,13 +158,6 @@ def test_model_divergence_is_not_blamed_on_the_inputs():
 
 # ----------------------------------------------------------------- real DDS
 
-@pytest.fixture(scope='module')
-def ros():
-    """Initialise rclpy for the DDS tests of this module."""
-    rclpy.init()
-    yield
-    rclpy.shutdown()
-
 
 def run_frames(harness, first, last, h_ns):
     """Publish frames ``first..last`` of the harness's plant."""
@@ -174,7 +166,7 @@ def run_frames(harness, first, last, h_ns):
 
 
 @pytest.mark.ros
-def test_tank_refuses_1e308_and_keeps_publishing(ros):
+def test_tank_refuses_1e308_and_keeps_publishing(ros_module):
     """One sample of 1e308 on inflow is refused and counted; the plant keeps its level."""
     area, resistance = 0.01, 400.0
     tank = Harness('tank', {'area': area, 'resistance': resistance, 'initial_level': 0.1,
@@ -200,7 +192,7 @@ def test_tank_refuses_1e308_and_keeps_publishing(ros):
 
 
 @pytest.mark.ros
-def test_lti_overflowing_sample_is_refused_not_a_fault(ros):
+def test_lti_overflowing_sample_is_refused_not_a_fault(ros_module):
     """In range but overflowing (b = 1e305, u = 1e5): refused, the plant keeps running."""
     lti = Harness('lti', {'a': [-1.0], 'b': [HUGE_B], 'c': [1.0], 'integrator': 'euler',
                           'step_size': H, 'diagnostics_period': 0.1})

@@ -16,25 +16,16 @@ from conftest import installed, share
 from dynsim_ros.nodes.service_calls import call
 from plant_harness import spin_for, spin_until, stamp_ns
 import pytest
-import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.usefixtures('ros_module')]
 
 #: tank_lab.yaml: area 0.01 m^2, resistance 400 s/m^2, rim 0.4 m, starts empty.
 LAB_AREA, LAB_RESISTANCE = 0.01, 400.0
-
-
-@pytest.fixture(scope='module', autouse=True)
-def ros():
-    """Initialise rclpy for this module."""
-    rclpy.init()
-    yield
-    rclpy.shutdown()
 
 
 def start(executable, *ros_args):

@@ -14,25 +14,16 @@ from dynsim_ros.nodes.service_calls import call
 from plant_harness import Harness, T0
 import pytest
 from rcl_interfaces.msg import Log
-import rclpy
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.usefixtures('ros_module')]
 
 AREA, RESISTANCE, LEVEL0 = 0.01, 400.0, 0.1
 TANK = {'area': AREA, 'resistance': RESISTANCE, 'initial_level': LEVEL0, 'integrator': 'zoh',
         'diagnostics_period': 0.1}
 H = 0.05
 H_NS = 50_000_000
-
-
-@pytest.fixture(scope='module', autouse=True)
-def ros():
-    """Initialise rclpy for this module."""
-    rclpy.init()
-    yield
-    rclpy.shutdown()
 
 
 @pytest.fixture

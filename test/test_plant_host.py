@@ -15,14 +15,13 @@ from conftest import installed
 from diagnostic_msgs.msg import DiagnosticArray
 from plant_harness import spin_until
 import pytest
-import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.usefixtures('ros_module')]
 
 PARAMS = """\
 /h1/table:
@@ -37,14 +36,6 @@ tank:
   ros__parameters:
     initial_level: 0.25
 """
-
-
-@pytest.fixture(scope='module', autouse=True)
-def ros():
-    """Initialise rclpy for this module."""
-    rclpy.init()
-    yield
-    rclpy.shutdown()
 
 
 def test_two_plants_in_one_host(tmp_path):
