@@ -206,7 +206,10 @@ def test_step_gives_exact_plant_frames_and_a_paused_clock_nothing(observer):
 
 
 def test_plant_started_after_the_clock_survives_a_clock_restarted_from_zero(observer):
-    clock = start('clock')
+    # The first clock starts at 1000 s: the plant may discover the restarted clock only
+    # seconds after it started (DDS discovery of a new process), and its time must still
+    # be behind the first clock's then.
+    clock = start('clock', '-p', 'start_time:=1000.0')
     plant = start('tank_plant', '-r', '__ns:=/clk', '-p', 'use_sim_time:=true',
                   '-p', 'diagnostics_period:=0.2')
     second = None

@@ -25,7 +25,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
@@ -67,9 +67,13 @@ def test_external_controller_in_lockstep_without_the_runner(tmp_path):
         node = Node('launch_recipe_probe', context=context)
         node.create_subscription(Clock, '/clock', lambda m: seen.update(
             clock=m.clock.sec + m.clock.nanosec * 1e-9), 100)
-        node.create_subscription(JointState, '/aircraft_pitch/state', lambda m: seen[
-            'pitch'].append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
-                             m.position[list(m.name).index('pitch')])), 1000)
+        # Transient-local, as the lockstep plant publishes: a match made late (on a busy
+        # machine) still gets every frame from the first.
+        states = node.create_subscription(
+            JointState, '/aircraft_pitch/state', lambda m: seen['pitch'].append(
+                (m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
+                 m.position[list(m.name).index('pitch')])),
+            QoSProfile(depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         # The clock starts paused: unpause it, as the user would, once the sensor's
@@ -78,8 +82,9 @@ def test_external_controller_in_lockstep_without_the_runner(tmp_path):
 
         def settled():
             infos = node.get_subscriptions_info_by_topic('/aircraft_pitch/command')
-            return any(i.node_name == 'sensor' and i.qos_profile.durability
-                       == DurabilityPolicy.VOLATILE for i in infos) and pause.service_is_ready()
+            return (any(i.node_name == 'sensor' and i.qos_profile.durability
+                        == DurabilityPolicy.VOLATILE for i in infos)
+                    and pause.service_is_ready() and states.get_publisher_count() > 0)
         deadline = time.monotonic() + 60.0
         while not settled():
             assert time.monotonic() < deadline, 'the loop never connected'

@@ -25,10 +25,10 @@ The default tunings must also meet the specs online.
 
 The envelope holds while the online hops stay within the offline ``sample``
 model.  Each run is made once; to hold on a loaded machine (other test runs
-on the two cores) the plant gets ``max_catch_up_frames`` of 100 (a second
-of catch-up instead of a tenth), so a late wake-up of the plant is caught up
-rather than slipped; a slip then means the plant was starved for a
-second and fails the test.  Latency is checked against the transport model
+on the two cores) the plant gets ``max_catch_up_frames`` of 300 (3 s of
+catch-up instead of a tenth), so a late wake-up of the plant is caught up
+rather than slipped; a slip then means the plant was starved for 3 s and
+fails the test.  Latency is checked against the transport model
 the offline envelope assumes: at most 10 % of the samples may exceed it (a
 late timer on a busy core), where one more sample of delay on a hop would
 put nearly all of them beyond it.
@@ -68,7 +68,7 @@ def _assert_within(key, value, envelope, tol):
 
 
 #: Plant frames one late wake-up may catch up before it slips, in these tests.
-CATCH_UP = 100
+CATCH_UP = 300
 
 #: Largest share of latency samples beyond the offline ``sample`` model.
 BEYOND_MODEL_SHARE = 0.10

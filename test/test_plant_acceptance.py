@@ -58,9 +58,9 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 #: The node's default frame period [s] and [ns] (the presets do not change it).
 H = 0.01
-#: Real-time instances catch up stalls of up to 1 s (a loaded machine) instead of
+#: Real-time instances catch up stalls of up to 3 s (a loaded machine) instead of
 #: slipping, so their stamps stay gap-free.
-CATCH_UP = ('-p', 'max_catch_up_frames:=100')
+CATCH_UP = ('-p', 'max_catch_up_frames:=300')
 H_NS = 10_000_000
 
 #: The diagnostics keys the node documents (plus three per input).

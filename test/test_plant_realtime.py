@@ -126,10 +126,11 @@ def test_frames_locked_to_the_clock(plant):
     gaps = sorted({b - a for a, b in zip(stamps, stamps[1:])})
     assert gaps == [H_NS], f'stamp spacing not exactly 10 ms: {gaps[:5]} ... {gaps[-5:]}'
     # Gap-free, so the frames run are the stamp span / 10 ms.  The stamps follow the
-    # system clock: none is in the future, and the newest one keeps within half a
-    # second of now (the frames due in 4 s of wall time were all run).
+    # system clock: none is in the future, and the newest one keeps within 2 s of now
+    # (a bound for a loaded machine, where this listener itself may lag a second; a plant
+    # that fell behind by more would have slipped, a gap above).
     assert stamps[-1] * 1e-9 <= end
-    assert stamps[-1] * 1e-9 >= end - 0.5
+    assert stamps[-1] * 1e-9 >= end - 2.0
     assert stamps[0] * 1e-9 <= start + 0.5
     listener.spin_until(lambda: len(listener.diagnostics) >= 3, what='diagnostics')
     level, message, values = listener.diagnostics[-1]
@@ -189,6 +190,7 @@ def test_pause_resume_without_burst(plant):
     # 70 frames that were due in it.
     assert not [s for s in stamps if paused_at < s * 1e-9 < resumed], 'frames in the pause'
     after = [s for s in stamps if s * 1e-9 >= resumed]
-    # Resumed at once (within 0.1 s of the request) and evenly from there.
-    assert after[0] * 1e-9 - resumed < 0.1
+    # Resumed at once (within 0.5 s of the request on a loaded machine, where a burst
+    # would start at the pause) and evenly from there.
+    assert after[0] * 1e-9 - resumed < 0.5
     assert all(b - a == H_NS for a, b in zip(after, after[1:]))

@@ -455,6 +455,11 @@ def test_loop_record_is_complete_and_report_reprints_the_live_numbers(tmp_path):
                 '/tank/outflow', '/tank/spill', '/tank/state', '/diagnostics'}
     assert expected <= set(got)
     for topic, (msgtype, count, raws) in got.items():
+        if topic not in listener.types:
+            # In the graph but not of the loop (a /clock of an ended process that
+            # discovery still lists, on a shared test domain): recorded, and empty.
+            assert count == 0, (topic, count)
+            continue
         assert msgtype == listener.types[topic], topic
         assert count == len(raws) and (count > 0 or topic not in expected), topic
         if not raws:

@@ -43,6 +43,7 @@ def rig(tmp_path):
             r.start(role)
         r.wait(lambda: any(v > 0.1 for v in r.values_since(0)), 30.0,
                'the level to rise after the step')
+        r.wait(lambda: r.status_since('plant', 0), 10.0, 'a plant status')
         yield r
     finally:
         r.close()
@@ -128,21 +129,27 @@ def test_plant_killed_sensor_warns_restarted_plant_runs_the_loop_again(rig):
     """SIGKILL the plant: the sensor's input goes stale (WARN); a new plant starts over."""
     killed = time.monotonic()
     before = rig.frame_gaps(STEP_NS)
-    frames_before = int(rig.status_since('plant', 0)[-1][2]['frames_run'])
     rig.kill('plant')
     rig.wait(lambda: _status(rig, 'sensor', killed + 0.5, lambda s: s[0] == 1
                              and 'stale' in s[1]), 10.0, "the sensor's stale WARN")
     warned = _arrival(rig, 'sensor', killed, lambda s: s[0] == 1 and 'stale' in s[1])
     restarted = time.monotonic()
     rig.start('plant')
-    # The new plant starts over (its frames counted from 0 again) at its initial (empty)
-    # level, and the loop fills it again.  Its first frames may come before the probe has
-    # discovered it, so the start is read from its diagnostics, not from the level.
-    rig.wait(lambda: _status(rig, 'plant', restarted,
-                             lambda s: int(s[2]['frames_run']) < frames_before), 45.0,
+    # The new plant starts over, at frame 0 and its initial (empty) level, and the loop
+    # fills it again.  The probe may discover the new process only seconds after it
+    # started (DDS discovery of a restarted process, README "Reliability"), too late to
+    # see the level at 0; so a start from frame 0 is read from the plant's diagnostics: a
+    # status that arrived 1 s after the restart (the killed plant's are long in) counts no
+    # more frames than the new process can have run since it was started.
+    rig.wait(lambda: _status(rig, 'plant', restarted + 1.0, lambda s: True), 45.0,
              'a status of the restarted plant')
+    status = _status(rig, 'plant', restarted + 1.0, lambda s: True)
+    arrived = _arrival(rig, 'plant', restarted + 1.0, lambda s: True)
+    assert int(status[2]['frames_run']) * STEP_NS * 1e-9 <= arrived - restarted, status
     _recovers(rig, restarted)
     print(f'\nplant killed: sensor stale WARN after {warned - killed:.2f} s; level back '
           f'within 10 % {time.monotonic() - restarted:.2f} s after the restart')
     assert before == []
-    assert _status(rig, 'sensor', time.monotonic() - 1.5, lambda s: s[0] == 0) is not None
+    recovered = time.monotonic()
+    rig.wait(lambda: _status(rig, 'sensor', recovered, lambda s: s[0] == 0), 10.0,
+             "the sensor's OK status")

@@ -122,8 +122,17 @@ class _Run:
 
     def start(self, launch):
         """Start one node and wait until it is connected."""
+        self.wait_connected(self.spawn(launch))
+
+    def spawn(self, launch):
+        """Start one node's process; return it."""
         argv = command_line(self.scenario, launch) + self.extra_args
         self.processes.append(NodeProcess(launch, argv, self.logdir))
+        return self.processes[-1]
+
+    def wait_connected(self, proc):
+        """Wait until the node of ``proc`` is in the graph and has been heard."""
+        launch = proc.launch
         missing = ['']
 
         def connected():
@@ -136,7 +145,7 @@ class _Run:
             if 'timed out' in str(err):
                 raise OnlineError(f'node {launch.name} did not connect within '
                                   f'{START_TIMEOUT:g} s (still missing {missing[0]}); log: '
-                                  f'{self.processes[-1].log_path}') from None
+                                  f'{proc.log_path}') from None
             raise
 
     def start_clock(self):
@@ -344,13 +353,21 @@ def run(scenario, log=None, writer=None, clock='wall', real_time_factor=1.0,
         if plan.clocked:
             log(f'starting the clock ({clock}, paused until every node is connected)')
             state.start_clock()
-        for launch in scenario.nodes():
-            if launch.role == 'controller' and plan.controller == 'external':
-                continue
-            if launch.role == 'signal' and not plan.clocked:
-                # The controller closes the loop before the disturbance clock starts.
-                state.wait(lambda: state.plant_received(scenario.command_input),
-                           START_TIMEOUT, 'the plant to receive commands')
+        # The nodes start together (their start-up takes most of a loop's set-up time),
+        # except that in wall time the disturbance's signal node starts once the
+        # controller closes the loop, as its profile's clock starts with it.
+        launches = [launch for launch in scenario.nodes()
+                    if not (launch.role == 'controller' and plan.controller == 'external')]
+        later = [launch for launch in launches if launch.role == 'signal' and not plan.clocked]
+        started = []
+        for launch in [launch for launch in launches if launch not in later]:
+            log(f'starting {launch.executable} as {scenario.fqn(launch.name)}')
+            started.append(state.spawn(launch))
+        for proc in started:
+            state.wait_connected(proc)
+        for launch in later:
+            state.wait(lambda: state.plant_received(scenario.command_input),
+                       START_TIMEOUT, 'the plant to receive commands')
             log(f'starting {launch.executable} as {scenario.fqn(launch.name)}')
             state.start(launch)
         for role in sorted({fault.node for fault in scenario.faults}):
