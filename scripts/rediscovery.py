@@ -70,6 +70,8 @@ def main():
         plant.send_signal(signal.SIGINT)
         plant.wait()
         rclpy.try_shutdown()
+        spinner.join(timeout=5.0)
+        node.destroy_node()
     heard = [d for d in delays if d is not None]
     print(f'SIG{args.signal}, {len(delays)} restarts: heard after {min(heard):.2f} to '
           f'{max(heard):.2f} s (median {sorted(heard)[len(heard) // 2]:.2f} s); '
