@@ -13,6 +13,7 @@ exact: ``doc/clock.md``.
 from dataclasses import dataclass, field
 
 from dynsim_ros.runtime.clock import NS, Stream, to_ns
+from dynsim_ros.runtime.topics import delivered, MEASUREMENT, SETPOINT
 import yaml
 
 #: The clocks a loop runs under: the system clock, or the clock node.
@@ -152,7 +153,9 @@ def plan(scenario, clock='wall', real_time_factor=1.0, controller='builtin',
     roles['controller'].update(lockstep=True, lockstep_inputs=(_spec('measurement', sensor),))
     if dist:
         roles['signal'].update(lockstep=True)
-    participants = [_spec(f'{ns}/state', frame), _spec(f'{ns}/measurement', sensor),
+    # A producer that feeds the external controller counts by its deliveries.
+    fed = delivered if external else str
+    participants = [_spec(f'{ns}/state', frame), _spec(fed(f'{ns}/{MEASUREMENT}'), sensor),
                     _spec(f'{ns}/command', control, command_offset)]
     result.streams = {'measurement': Stream('measurement', sensor),
                       'command': Stream('command', control, command_offset),
@@ -165,7 +168,7 @@ def plan(scenario, clock='wall', real_time_factor=1.0, controller='builtin',
         after = (_spec('command', control, command_offset),)
         roles['sensor']['lockstep_after'] = after
         result.external_after = after
-        participants.append(_spec(f'{ns}/setpoint', control))
+        participants.append(_spec(delivered(f'{ns}/{SETPOINT}'), control))
     result.clock_params.update(mode='lockstep', participants=tuple(participants),
                                lockstep_timeout=float(lockstep_timeout))
     return result

@@ -11,7 +11,8 @@ user's command with :func:`controller_argv`.
 
 import shlex
 
-from dynsim_ros.nodes.lockstep import Follower, publisher
+from dynsim_ros.nodes.lockstep import Follower, output
+from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.clock import to_ns
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -44,14 +45,16 @@ class SetpointSource(Node):
         super().__init__('loop_setpoint', namespace=scenario.namespace, context=context,
                          parameter_overrides=overrides)
         self._signal = scenario.setpoint_signal
-        self._pub = publisher(self, Float64, 'setpoint', 10, plan.clock == 'lockstep')
+        lockstep = {'lockstep': plan.clock == 'lockstep', 'lockstep_after': plan.external_after}
+        self._pub, self._delivery = output(self, topics.SETPOINT, 10, lockstep)
         period = scenario.sample_time('controller')
         self._start = None
         #: Whether the profile runs (wall and paced: :meth:`go`, once the loop is connected).
         self.running = False
         if plan.clock == 'lockstep':
-            Follower(self, {'lockstep_after': plan.external_after}, to_ns(period),
-                     lambda elapsed: True, self._publish_at)
+            Follower(self, lockstep, to_ns(period),
+                     lambda elapsed: True, self._publish_at,
+                     None if self._delivery is None else self._delivery.restart)
         else:
             self.create_timer(period, self._tick)
 
@@ -76,6 +79,8 @@ class SetpointSource(Node):
     def _publish_at(self, elapsed):
         """Publish the profile's value at ``elapsed`` [ns since the start]."""
         self._pub.publish(Float64(data=float(self._signal(elapsed * 1e-9))))
+        if self._delivery is not None:
+            self._delivery.sent(elapsed)
 
 
 def external_controllers(node, namespace):

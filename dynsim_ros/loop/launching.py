@@ -11,6 +11,8 @@ Manual: ``doc/scenario.md`` (section "Launch files").
 
 from dynsim_ros.loop import clocked
 from dynsim_ros.loop.scenario import load
+from dynsim_ros.runtime import topics
+from dynsim_ros.runtime.topics import delivered
 
 #: The launch arguments: name, default (text, as launch passes it) and meaning.
 LAUNCH_ARGUMENTS = (
@@ -140,8 +142,10 @@ def launch_nodes(scenario_name, use_sim_time='false', controller='builtin', cloc
             values.update(lockstep=True, lockstep_after=list(plan.external_after))
         if sim_time:
             values['use_sim_time'] = True
-        nodes.append(_node('signal', SETPOINT_NODE, scenario.namespace, [values],
-                           (('signal', 'setpoint'),)))
+        remaps = [(topics.SIGNAL, topics.SETPOINT)]
+        if plan is not None and plan.external_after:
+            remaps.append((delivered(topics.SIGNAL), delivered(topics.SETPOINT)))
+        nodes.append(_node('signal', SETPOINT_NODE, scenario.namespace, [values], remaps))
     return nodes
 
 

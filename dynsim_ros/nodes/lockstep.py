@@ -11,13 +11,19 @@ producer with stream ``TOPIC:PERIOD[:OFFSET]`` belongs to instant ``OFFSET +
 k PERIOD``), and, for every ``lockstep_after`` stream due at the instant,
 that stream's message of the instant.  Nothing blocks the executor: an
 instant that cannot run yet runs from the callback of the message it was
-waiting for.  See ``doc/clock.md``.
+waiting for.  A producer that feeds an external node announces each message
+once it is in every reliable reader (:class:`DeliveryNotice`).  See
+``doc/clock.md``.
 """
 
+from collections import deque
+
 from dynsim_ros.nodes.common import StartupError
-from dynsim_ros.runtime.clock import CountedInput, parse_streams, TickQueue
+from dynsim_ros.runtime.clock import CountedInput, NS, parse_streams, TickQueue
+from dynsim_ros.runtime.topics import delivered
 from dynsim_ros.settings.params import ParameterError
 from rclpy.clock import Clock as RclClock, ClockType
+from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -33,6 +39,19 @@ LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
 VOLATILE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
+
+#: QoS of a lockstep publisher that feeds an external node: a history of one, so that
+#: every message carries a heartbeat and each reader acknowledges it without waiting for
+#: the writer's periodic heartbeat (Fast DDS: seconds; the reader answers after its
+#: heartbeat response delay, 5 ms by default).  One message is in flight at a time.
+DELIVERY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+#: Wall period of the acknowledgement poll of a :class:`DeliveryNotice` [s].
+DELIVERY_POLL_PERIOD = 0.0005
+
+_NO_WAIT = Duration(nanoseconds=0)
 
 
 class DurableSubscription:
@@ -74,6 +93,76 @@ class DurableSubscription:
 def publisher(node, msg_type, topic, qos, lockstep):
     """Return a publisher with ``qos``, or with :data:`LOCKSTEP_QOS` in lockstep."""
     return node.create_publisher(msg_type, topic, LOCKSTEP_QOS if lockstep else qos)
+
+
+class DeliveryNotice:
+    """
+    Announce each message of a publisher once every reliable reader has it.
+
+    After :meth:`sent` the publisher's acknowledgements are polled
+    (``wait_for_all_acked`` with no wait, from a steady timer that runs only
+    while a message is unacknowledged); once all are in, the message's
+    instant [s after the start] goes out on ``delivered(topic)``
+    (:func:`dynsim_ros.runtime.topics.delivered`), which the lockstep clock
+    counts instead of ``topic``.  A reader acknowledges a message once it is
+    in its history, whatever its executor is doing, so a node that takes the
+    next ``/clock`` tick has the message ready to take in the same wait.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The producer.
+    pub : rclpy.publisher.Publisher
+        Its publisher on ``topic`` (with :data:`DELIVERY_QOS`).
+    topic : str
+        The topic, as the node names it.
+
+    """
+
+    def __init__(self, node, pub, topic):
+        self._pub = pub
+        self._notice = node.create_publisher(Float64, delivered(topic), LOCKSTEP_QOS)
+        self._pending = deque()
+        self._timer = node.create_timer(DELIVERY_POLL_PERIOD, self._poll,
+                                        clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        self._timer.cancel()
+
+    def sent(self, elapsed):
+        """Note a message of instant ``elapsed`` [ns after the start] just published."""
+        self._pending.append(elapsed)
+        if not self._poll():
+            self._timer.reset()
+
+    def restart(self):
+        """Forget the unannounced messages (the clock started again)."""
+        self._pending.clear()
+        self._timer.cancel()
+
+    def _poll(self):
+        """Announce the pending messages if all are acknowledged; return whether they were."""
+        if self._pending and not self._pub.wait_for_all_acked(_NO_WAIT):
+            return False
+        self._timer.cancel()
+        while self._pending:
+            self._notice.publish(Float64(data=self._pending.popleft() / NS))
+        return True
+
+
+def output(node, topic, qos, values):
+    """
+    Return ``(publisher, notice)`` of a node's ``Float64`` output ``topic``.
+
+    ``values`` are the node's parameter values: with ``lockstep`` the
+    publisher has :data:`LOCKSTEP_QOS`, and when ``lockstep_after`` names an
+    external node's stream (the output feeds that node) :data:`DELIVERY_QOS`
+    with a :class:`DeliveryNotice` (``notice``, else None); otherwise ``qos``.
+    """
+    if not values['lockstep']:
+        return node.create_publisher(Float64, topic, qos), None
+    if not values['lockstep_after']:
+        return node.create_publisher(Float64, topic, LOCKSTEP_QOS), None
+    pub = node.create_publisher(Float64, topic, DELIVERY_QOS)
+    return pub, DeliveryNotice(node, pub, topic)
 
 
 def subscription(node, msg_type, topic, callback, qos, lockstep):

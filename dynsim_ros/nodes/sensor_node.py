@@ -9,7 +9,8 @@ model's ``measurement``; reports rate, input age and counts on
 from dynsim_ros.nodes.common import (
     finite, ParameterBinding, refuse_unknown_overrides, run_node, WARN_PERIOD)
 from dynsim_ros.nodes.diagnostics import StatusPublisher
-from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, publisher, subscription
+from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, output, subscription
+from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.clock import to_ns
 from dynsim_ros.runtime.diagnostics import (
     NOT_AVAILABLE, OK, SENSOR, SensorKeys, STATUS_PERIOD, WARN)
@@ -64,7 +65,8 @@ class SensorNode(Node):
         self._report = None
         self._rejected_reported = 0
         lockstep = self._binding['lockstep']
-        self._publisher = publisher(self, Float64, 'measurement', 10, lockstep)
+        self._publisher, self._delivery = output(self, topics.MEASUREMENT, 10,
+                                                 self._binding.values)
         self._status_pub = StatusPublisher(self, SENSOR, hardware_id='dynsim_ros sensor')
         self._input_sub = subscription(self, Float64, 'input', self._on_input_message, 10,
                                        lockstep)
@@ -75,7 +77,7 @@ class SensorNode(Node):
             self._lockstep = Follower(self, self._binding.values,
                                       to_ns(self._binding['sample_time']),
                                       self._lockstep_ready, self._lockstep_sample,
-                                      self._counted.restart)
+                                      self._lockstep_restart)
         elif not self._event:
             self.create_timer(self._binding['sample_time'], self._on_sample)
         self.create_timer(STATUS_PERIOD, self._on_diagnostics,
@@ -136,6 +138,12 @@ class SensorNode(Node):
         if self._lockstep is not None:
             self._lockstep.run()
 
+    def _lockstep_restart(self):
+        """Start the lockstep books again (the clock went back)."""
+        self._counted.restart()
+        if self._delivery is not None:
+            self._delivery.restart()
+
     def _lockstep_needed(self, elapsed):
         """Return how many input samples the lockstep instant ``elapsed`` waits for."""
         stream = self._counted.stream
@@ -161,6 +169,8 @@ class SensorNode(Node):
             if finite(sample):
                 value = self.sensor.sample(float(sample))
         self._publisher.publish(Float64(data=float('nan') if value is None else value))
+        if self._delivery is not None:
+            self._delivery.sent(elapsed)
         if value is not None:
             self.published += 1
 

@@ -10,7 +10,7 @@ User manuals: ``doc/signal.md``, ``doc/clock.md``.
 
 from dynsim_ros.nodes.common import ParameterBinding, refuse_unknown_overrides, run_node
 from dynsim_ros.nodes.diagnostics import StatusPublisher
-from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, publisher
+from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, output
 from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.clock import to_ns
 from dynsim_ros.runtime.diagnostics import OK, SIGNAL, SignalKeys, STATUS_PERIOD
@@ -32,7 +32,7 @@ class SignalNode(Node):
             on_change=self._on_change)
         refuse_unknown_overrides(self, 'the signal node')
         self._signal = profile_signal(self._binding['profile'])
-        self._pub = publisher(self, Float64, topics.SIGNAL, 10, self._binding['lockstep'])
+        self._pub, self._delivery = output(self, topics.SIGNAL, 10, self._binding.values)
         self._status_pub = StatusPublisher(self, SIGNAL)
         self.value = None
         self.published = 0
@@ -40,8 +40,9 @@ class SignalNode(Node):
         values = self._binding.values
         if values['lockstep']:
             lockstep_inputs(self, values, ())
-            self._follower = Follower(self, values, to_ns(values['sample_time']),
-                                      lambda elapsed: True, self._publish_at)
+            self._follower = Follower(
+                self, values, to_ns(values['sample_time']), lambda elapsed: True,
+                self._publish_at, None if self._delivery is None else self._delivery.restart)
         else:
             self.create_timer(values['sample_time'], self._tick)
         self.create_timer(STATUS_PERIOD, self._publish_diagnostics,
@@ -60,6 +61,8 @@ class SignalNode(Node):
         """Publish the profile's value at ``elapsed`` [ns since the start]."""
         self.value = float(self._signal(elapsed * 1e-9))
         self._pub.publish(Float64(data=self.value))
+        if self._delivery is not None:
+            self._delivery.sent(elapsed)
         self.published += 1
 
     def _publish_diagnostics(self):

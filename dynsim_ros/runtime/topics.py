@@ -22,3 +22,15 @@ SIGNAL = 'signal'
 DIAGNOSTICS = '/diagnostics'
 #: Simulated time (absolute), followed with ``use_sim_time``.
 CLOCK = '/clock'
+
+
+def delivered(topic):
+    """
+    Return the topic on which a lockstep producer announces ``topic``'s deliveries.
+
+    A producer of ours that feeds an external node publishes there the
+    instant [s after the start] of each ``topic`` message once every reliable
+    reader has acknowledged it; the lockstep clock counts this topic instead
+    of ``topic`` (``doc/clock.md``).
+    """
+    return f'{topic}_delivered'
