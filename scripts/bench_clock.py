@@ -8,7 +8,9 @@ Prints (measured, not asserted):
   50 Hz, four processes) under ``--clock lockstep``: simulated seconds per
   wall second, and the mean wall time per tick split into its hops as the
   runner's monitor sees them (tick -> plant frame -> measurement ->
-  command -> next tick);
+  command -> next tick), and the chain frame -> measurement -> command
+  -> frame; the same loop with an external controller (the test's
+  plain-rclpy PID), whose ticks wait for each delivery to be acknowledged;
 - paced: the achieved real-time factor of the clock node at 0.5, 2 and 10,
   from the publication times (source timestamps) of its ticks over a few
   wall seconds.
@@ -18,20 +20,27 @@ Run after ``source scripts/env.sh`` with a ``ROS_DOMAIN_ID`` of your own:
 """
 
 import argparse
+import pathlib
 import signal
 import subprocess
+import sys
 import time
 
 import numpy as np
 
 
-def lockstep(duration):
+def lockstep(duration, external=False):
     """Run the aircraft-pitch loop in lockstep; print its throughput and hops."""
     from dynsim_ros.loop import online
     from dynsim_ros.loop.scenario import load_scenario
     scenario = load_scenario('aircraft_pitch', duration=duration)
-    trace, health = online.run(scenario, clock='lockstep')
-    print(f'lockstep aircraft_pitch: {health.sim_time:.2f} simulated s in '
+    extra, what = {}, ''
+    if external:
+        pid = pathlib.Path(__file__).resolve().parent.parent / 'test' / 'external_pid.py'
+        extra = {'controller_command': f'{sys.executable} {pid}'}
+        what = ' with the external test controller (test/external_pid.py)'
+    trace, health = online.run(scenario, clock='lockstep', **extra)
+    print(f'lockstep aircraft_pitch{what}: {health.sim_time:.2f} simulated s in '
           f'{health.wall_time:.2f} wall s = {health.sim_time / health.wall_time:.2f} x real '
           f"time ({'healthy' if health.healthy else 'NOT healthy: ' + '; '.join(health.problems)})")
     hops = trace.extra.get('hops')
@@ -83,6 +92,7 @@ def main():
                    help='wall seconds per paced rate (default 5)')
     args = p.parse_args()
     lockstep(args.duration)
+    lockstep(args.duration, external=True)
     for rate in (0.5, 2.0, 10.0):
         achieved = paced(rate, args.paced_seconds)
         print(f'paced real_time_factor {rate:g}: achieved {achieved:.4f} '

@@ -18,7 +18,7 @@ import sys
 import time
 
 from conftest import installed, REPO
-from dynsim_ros.loop.launching import launch_nodes
+from dynsim_ros.loop.launching import launch_nodes, SETPOINT_NODE
 from dynsim_ros.nodes.service_calls import call
 import pytest
 import rclpy
@@ -76,15 +76,19 @@ def test_external_controller_in_lockstep_without_the_runner(tmp_path):
             QoSProfile(depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
-        # The clock starts paused: unpause it, as the user would, once the sensor's
-        # subscription of the user's command has turned volatile.
+        # The clock starts paused: unpause it, as the user would, once every subscription
+        # of the user's command (the clock's, the plant's, the sensor's, the setpoint
+        # source's) has turned volatile: a command sent before would be lost to it.
         pause = node.create_client(SetBool, '/clock/pause')
 
         def settled():
             infos = node.get_subscriptions_info_by_topic('/aircraft_pitch/command')
-            return (any(i.node_name == 'sensor' and i.qos_profile.durability
-                        == DurabilityPolicy.VOLATILE for i in infos)
-                    and pause.service_is_ready() and states.get_publisher_count() > 0)
+            names = {i.node_name for i in infos
+                     if i.qos_profile.durability == DurabilityPolicy.VOLATILE}
+            return ({'clock', 'aircraft_pitch', 'sensor', SETPOINT_NODE} <= names
+                    and all(i.qos_profile.durability == DurabilityPolicy.VOLATILE
+                            for i in infos) and pause.service_is_ready()
+                    and states.get_publisher_count() > 0)
         deadline = time.monotonic() + 60.0
         while not settled():
             assert time.monotonic() < deadline, 'the loop never connected'

@@ -137,15 +137,17 @@ def test_usage_errors_exit_2(args, text):
     assert status == 2 and text in out, out
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'known open race (doc/clock.md): a naive external node may take a sample after the '
-    'tick whose timer should use it; on a loaded machine two runs can differ (~1e-7)'))
 def test_external_controller_in_lockstep_gives_the_same_numbers_every_run():
-    """Two lockstep runs with the plain-rclpy external PID give bit-identical signals."""
+    """Lockstep runs with the plain-rclpy external PID give bit-identical signals, loaded too."""
     scenario = load_scenario('aircraft_pitch', duration=1.0)
     command = f'{sys.executable} {HERE / "external_pid.py"}'
-    runs = [online.run(scenario, clock='lockstep', controller_command=command)
-            for _ in range(2)]
+    runs = [online.run(scenario, clock='lockstep', controller_command=command)]
+    hog = busy_core()
+    try:
+        runs.append(online.run(scenario, clock='lockstep', controller_command=command))
+    finally:
+        hog.kill()
+        hog.wait()
     for _, health in runs:
         assert health.healthy, health.problems
     a, b = (judged(trace, scenario) for trace, _ in runs)

@@ -25,6 +25,11 @@ CONTROLLERS = ('builtin', 'external')
 #: Name of the clock node (and its executable).
 CLOCK_NODE = 'clock'
 
+#: Lockstep with our nodes only: how far the clock may run ahead of them, in periods of
+#: the slowest of them (they count their inputs, so any lead gives the same numbers; a
+#: bounded one keeps the clock near the loop).
+LEAD_PERIODS = 4
+
 
 @dataclass
 class ClockPlan:
@@ -169,8 +174,11 @@ def plan(scenario, clock='wall', real_time_factor=1.0, controller='builtin',
         roles['sensor']['lockstep_after'] = after
         result.external_after = after
         participants.append(_spec(delivered(f'{ns}/{SETPOINT}'), control))
+    step = to_ns(scenario.step_size)
+    slowest = max([frame, sensor, control] + ([dist] if dist else []))
+    lead = 0 if external else LEAD_PERIODS * -(-slowest // step)
     result.clock_params.update(mode='lockstep', participants=tuple(participants),
-                               lockstep_timeout=float(lockstep_timeout))
+                               lockstep_lead=lead, lockstep_timeout=float(lockstep_timeout))
     return result
 
 
@@ -190,27 +198,49 @@ def lockstep_series(pairs, stream):
 
 def hop_times(wall, plan, scenario):
     """
-    Return the mean wall time [s] from a lockstep tick to each node's message of it.
+    Return the mean wall time [s] of each hop of a lockstep loop, as the monitor saw it.
 
     ``wall`` has the monitor's wall arrivals of every ``clock`` tick and of
     the ``state``, ``measurement`` and ``command`` messages, in order; a
-    message of instant ``t`` is matched with the tick of ``t``.  The last
-    entry is the clock's turnaround: from a tick to the next.
+    message of instant ``t`` is matched with the tick of ``t`` (``tick ->``
+    entries: with a lead the clock runs ahead, so these include the lead) and
+    with the message it waited for: the plant frame a measurement samples
+    (the frame before it), the measurement a command uses (the last one
+    before it) and the first frame that needs a command (the frame at its
+    instant).  These three hops are the loop's chain; ``tick -> next tick``
+    is the wall time per tick.
     """
     ticks = wall.get('clock', [])
     step = to_ns(scenario.step_size)
-    streams = {'plant frame': ('state', Stream('state', to_ns(scenario.publish_period))),
-               'measurement': ('measurement', plan.streams['measurement']),
-               'command': ('command', plan.streams['command'])}
+    frame = Stream('state', to_ns(scenario.publish_period))
+    meas, cmd = plan.streams['measurement'], plan.streams['command']
+    arrivals = {key: wall.get(key, []) for key in ('state', 'measurement', 'command')}
+    streams = {'plant frame': ('state', frame), 'measurement': ('measurement', meas),
+               'command': ('command', cmd)}
     out = {}
     for label, (key, stream) in streams.items():
         delays = []
-        for k, arrival in enumerate(wall.get(key, [])):
+        for k, arrival in enumerate(arrivals[key]):
             tick = stream.instant(k) // step
             if tick < len(ticks):
                 delays.append(arrival - ticks[tick])
         if delays:
             out[f'tick -> {label}'] = sum(delays) / len(delays)
+    # (label, later message, its stream, earlier message, index of the one it waited for)
+    chain = [('plant frame -> measurement', 'measurement', meas, 'state',
+              lambda t: frame.before(t) - 1),
+             ('measurement -> command', 'command', cmd, 'measurement',
+              lambda t: meas.before(t) - 1),
+             ('command -> plant frame', 'state', frame, 'command', lambda t: cmd.due(t) - 1
+              if cmd.is_due(t) else -1)]
+    for label, key, stream, earlier, index in chain:
+        delays = []
+        for k, arrival in enumerate(arrivals[key]):
+            j = index(stream.instant(k))
+            if 0 <= j < len(arrivals[earlier]):
+                delays.append(arrival - arrivals[earlier][j])
+        if delays:
+            out[label] = sum(delays) / len(delays)
     if len(ticks) > 1:
         out['tick -> next tick'] = (ticks[-1] - ticks[0]) / (len(ticks) - 1)
     return out

@@ -15,9 +15,9 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from dynsim_ros.nodes.lockstep import DurableSubscription
+from dynsim_ros.nodes.lockstep import DurableSubscription, take_over_time_source
 from dynsim_ros.runtime.diagnostics import CONTROLLER, PLANT, SENSOR, SIGNAL, status_name
-from dynsim_ros.runtime.topics import COMMAND, DIAGNOSTICS, MEASUREMENT, SETPOINT, STATE
+from dynsim_ros.runtime.topics import CLOCK, COMMAND, DIAGNOSTICS, MEASUREMENT, SETPOINT, STATE
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -155,8 +155,12 @@ class Monitor(LoopRecords, Node):
             elif recorder is None:
                 self.create_subscription(types[type_name], topic, callback, qos)
         if lockstep:
-            self._durable.append(DurableSubscription(
-                self, Clock, '/clock', lambda _msg: self.wall['clock'].append(time.monotonic())))
+            set_time = take_over_time_source(self)
+
+            def on_tick(msg):
+                self.wall['clock'].append(time.monotonic())
+                set_time(msg)
+            self._durable.append(DurableSubscription(self, Clock, CLOCK, on_tick))
 
     def _on_counted(self, key, msg, callback):
         """Keep a lockstep message and its wall arrival."""

@@ -74,6 +74,7 @@ class ClockNode(Node):
         self._step = to_ns(values['step_size'])
         self._start = to_ns(values['start_time'])
         self._lockstep = values['mode'] == 'lockstep'
+        self._lead = values['lockstep_lead']
         streams = parse_streams(values['participants'])
         self._book = Lockstep(streams, self._step)
         self._pacer = Pacer(self._step, values['real_time_factor'])
@@ -101,6 +102,7 @@ class ClockNode(Node):
         self.create_timer(values['diagnostics_period'], self._publish_diagnostics,
                           clock=steady)
         what = ('lockstep with ' + (', '.join(s.spec for s in streams) or 'no participants')
+                + (f', leading by up to {self._lead} tick(s)' if self._lead else '')
                 if self._lockstep else f"paced at real_time_factor {values['real_time_factor']:g}")
         self.get_logger().info(
             f"clock: step {values['step_size']:g} s from {values['start_time']:g} s, {what}"
@@ -217,7 +219,7 @@ class ClockNode(Node):
         if self.next_tick == 0:
             return {t: 1 for t in self._book.streams
                     if t not in self._subs or self._subs[t].sub.get_publisher_count() == 0}
-        return self._book.owed(self.next_tick - 1)
+        return self._book.owed(self.next_tick - 1 - self._lead)
 
     def _on_participant(self, topic):
         """Count a participant's message; publish the next tick when nothing is owed."""

@@ -319,6 +319,14 @@ def run_nodes(factory, args=None, executor_class=None):
         if started and nodes and rclpy.ok():
             if executor is None:
                 executor = executor_class(nodes)
+            elif executor_class is None and all(getattr(n, 'events_executor_ok', False)
+                                                for n in nodes):
+                # Lockstep nodes wait on no guard condition and no ROS timer: rclpy's
+                # events executor serves them without building a wait set per callback.
+                from rclpy.experimental import EventsExecutor
+                executor.shutdown()
+                executor = EventsExecutor()
+                executor_class = EventsExecutor
             for node in nodes:
                 executor.add_node(node)
             if executor_class is None:

@@ -20,12 +20,13 @@ from collections import deque
 
 from dynsim_ros.nodes.common import StartupError
 from dynsim_ros.runtime.clock import CountedInput, NS, parse_streams, TickQueue
-from dynsim_ros.runtime.topics import delivered
+from dynsim_ros.runtime.topics import CLOCK, delivered
 from dynsim_ros.settings.params import ParameterError
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
@@ -217,6 +218,23 @@ def lockstep_inputs(node, values, topics, every=True):
     return {topic: CountedInput(streams[topic]) for topic in topics if topic in streams}
 
 
+def take_over_time_source(node):
+    """
+    Remove rclpy's own ``/clock`` subscription of a node; return ``set_time(msg)``.
+
+    rclpy's time source subscribes ``/clock`` (best effort, depth 1) for a
+    node with ``use_sim_time``.  A lockstep node has a reliable ``/clock``
+    subscription of its own that gets every tick; it calls ``set_time`` with
+    each, which sets the node's clock, so that no tick is delivered twice.
+    """
+    for sub in list(node.subscriptions):
+        if sub.topic_name == CLOCK and sub.qos_profile.reliability == \
+                ReliabilityPolicy.BEST_EFFORT:
+            node.destroy_subscription(sub)
+    clock = node.get_clock()
+    return lambda msg: clock.set_ros_time_override(Time.from_msg(msg.clock))
+
+
 class Follower:
     """
     Run a node's own instants under a lockstep ``/clock``.
@@ -241,6 +259,7 @@ class Follower:
 
     def __init__(self, node, values, period, ready, act, on_restart=None):
         self.node = node
+        node.events_executor_ok = True
         self.queue = TickQueue(period)
         self._ready = ready
         self._act = act
@@ -250,7 +269,8 @@ class Follower:
         self._subs = [DurableSubscription(node, Float64, topic,
                                           lambda _msg, c=counted: self._seen(c))
                       for topic, counted in self.after.items()]
-        self._subs.append(DurableSubscription(node, Clock, '/clock', self._on_clock))
+        self._subs.append(DurableSubscription(node, Clock, CLOCK, self._on_clock))
+        self._set_time = take_over_time_source(node)
 
     @property
     def start(self):
@@ -263,7 +283,8 @@ class Follower:
         self.run()
 
     def _on_clock(self, msg):
-        """Queue the instants a tick makes due and run what can run."""
+        """Set the node's time, queue the instants a tick makes due, run what can run."""
+        self._set_time(msg)
         if self.queue.clock(clock_ns(msg)):
             for counted in self.after.values():
                 counted.restart()

@@ -32,6 +32,10 @@ CLOCK_PARAMETERS = (
     Param('participants', (), 'lockstep: TOPIC:PERIOD[:OFFSET] of every participant, one '
           'message per instant OFFSET + k PERIOD after the start', kind='str_list',
           read_only=True),
+    Param('lockstep_lead', 0, 'lockstep: ticks the clock may run ahead of the participants; '
+          '0 for a participant that acts on the ticks themselves (an external node), more '
+          'only when every participant counts its inputs (our nodes)', kind='int', minimum=0,
+          maximum=10_000, read_only=True),
     Param('lockstep_timeout', 1.0, 'wall time a tick waits for a participant before it is '
           'reported', unit='s', minimum=0.001, maximum=3600.0),
     Param('lockstep_on_timeout', 'wait', 'after a timeout: keep waiting, or skip the '
