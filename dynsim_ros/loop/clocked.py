@@ -198,17 +198,19 @@ def lockstep_series(pairs, stream):
 
 def hop_times(wall, plan, scenario):
     """
-    Return the mean wall time [s] of each hop of a lockstep loop, as the monitor saw it.
+    Return the mean wall time [s] of each hop of a lockstep loop.
 
-    ``wall`` has the monitor's wall arrivals of every ``clock`` tick and of
-    the ``state``, ``measurement`` and ``command`` messages, in order; a
+    ``wall`` has the publication times (source timestamps, as the monitor
+    received them) of every ``clock`` tick and of the ``state``,
+    ``measurement`` and ``command`` messages, in order; a
     message of instant ``t`` is matched with the tick of ``t`` (``tick ->``
     entries: with a lead the clock runs ahead, so these include the lead) and
     with the message it waited for: the plant frame a measurement samples
     (the frame before it), the measurement a command uses (the last one
-    before it) and the first frame that needs a command (the frame at its
-    instant).  These three hops are the loop's chain; ``tick -> next tick``
-    is the wall time per tick.
+    before it) and the first frame that waits for a command under the
+    default input policy (the frame after its instant: a frame goes out once
+    the commands made before it are in).  These three hops are the loop's
+    chain; ``tick -> next tick`` is the wall time per tick.
     """
     ticks = wall.get('clock', [])
     step = to_ns(scenario.step_size)
@@ -231,8 +233,9 @@ def hop_times(wall, plan, scenario):
               lambda t: frame.before(t) - 1),
              ('measurement -> command', 'command', cmd, 'measurement',
               lambda t: meas.before(t) - 1),
-             ('command -> plant frame', 'state', frame, 'command', lambda t: cmd.due(t) - 1
-              if cmd.is_due(t) else -1)]
+             ('command -> next plant frame', 'state', frame, 'command',
+              lambda t: cmd.due(t - frame.period) - 1
+              if t >= frame.period and cmd.is_due(t - frame.period) else -1)]
     for label, key, stream, earlier, index in chain:
         delays = []
         for k, arrival in enumerate(arrivals[key]):

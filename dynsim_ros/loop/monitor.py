@@ -131,7 +131,8 @@ class Monitor(LoopRecords, Node):
                       parameter_overrides=[Parameter('use_sim_time', value=sim_time)])
         LoopRecords.__init__(self, scenario, 0 if sim_time else origin)
         self.sim_time = sim_time
-        #: Lockstep: wall arrivals [s, monotonic] of the ticks and messages, for the hops.
+        #: Lockstep: when each tick and message was sent [s, system clock, from its source
+        #: timestamp: the monitor's own delays do not count], for the hops.
         self.wall = {'clock': []}
         self._durable = []
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
@@ -150,21 +151,21 @@ class Monitor(LoopRecords, Node):
                 self.wall[key] = []
                 self._durable.append(DurableSubscription(
                     self, types[type_name], topic,
-                    lambda msg, key=key, callback=callback: self._on_counted(key, msg,
-                                                                             callback)))
+                    lambda msg, info, key=key, callback=callback: self._on_counted(
+                        key, msg, info, callback)))
             elif recorder is None:
                 self.create_subscription(types[type_name], topic, callback, qos)
         if lockstep:
             set_time = take_over_time_source(self)
 
-            def on_tick(msg):
-                self.wall['clock'].append(time.monotonic())
+            def on_tick(msg, info):
+                self.wall['clock'].append(_sent(info))
                 set_time(msg)
             self._durable.append(DurableSubscription(self, Clock, CLOCK, on_tick))
 
-    def _on_counted(self, key, msg, callback):
-        """Keep a lockstep message and its wall arrival."""
-        self.wall[key].append(time.monotonic())
+    def _on_counted(self, key, msg, info, callback):
+        """Keep a lockstep message and when it was sent."""
+        self.wall[key].append(_sent(info))
         callback(msg, None)
 
     def _arrival(self, info):
@@ -186,6 +187,12 @@ class Monitor(LoopRecords, Node):
                  else self.get_subscriptions_info_by_topic(full))
         return any(i.node_name == node_name and i.node_namespace == self.scenario.namespace
                    for i in infos)
+
+
+def _sent(info):
+    """Return when a message was published [s, system clock] (its arrival if unknown)."""
+    stamp = info.get('source_timestamp') if info else None
+    return stamp * 1e-9 if stamp else time.time()
 
 
 def lacking(monitor, scenario, launch, clock_paused=False):
