@@ -12,6 +12,7 @@ from dynsim_ros.nodes.common import (
     finite, ParameterBinding, refuse_unknown_overrides, run_node, WARN_PERIOD)
 from dynsim_ros.nodes.diagnostics import StatusPublisher
 from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, publisher, subscription
+from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.clock import to_ns
 from dynsim_ros.runtime.diagnostics import (
     CONTROLLER, ControllerKeys, ERROR, OK, STATUS_PERIOD, WARN)
@@ -57,15 +58,15 @@ class ControllerNode(Node):
                        'rejected_setpoints': 0}
 
         lockstep = values['lockstep']
-        self._command_pub = publisher(self, Float64, 'command', 10, lockstep)
+        self._command_pub = publisher(self, Float64, topics.COMMAND, 10, lockstep)
         self._setpoint_pub = None
         if self._profile is not None:
-            self._setpoint_pub = publisher(self, Float64, 'setpoint', 10, lockstep)
+            self._setpoint_pub = publisher(self, Float64, topics.SETPOINT, 10, lockstep)
         self._status_pub = StatusPublisher(self, CONTROLLER,
                                            hardware_id=self.get_fully_qualified_name())
-        self._subs = [subscription(self, Float64, 'measurement', self._on_measurement, 10,
-                                   lockstep),
-                      subscription(self, Float64, 'setpoint', self._on_setpoint, 10,
+        self._subs = [subscription(self, Float64, topics.MEASUREMENT, self._on_measurement,
+                                   10, lockstep),
+                      subscription(self, Float64, topics.SETPOINT, self._on_setpoint, 10,
                                    lockstep)]
 
         self._start = self.get_clock().now()
@@ -74,8 +75,9 @@ class ControllerNode(Node):
         self._lockstep = None
         self._lockstep_age = None
         if values['lockstep']:
-            topics = ('measurement',) + (() if self._profile is not None else ('setpoint',))
-            self._counted = lockstep_inputs(self, values, topics)
+            inputs = (topics.MEASUREMENT,) + (() if self._profile is not None
+                                              else (topics.SETPOINT,))
+            self._counted = lockstep_inputs(self, values, inputs)
             self._lockstep = Follower(self, values, to_ns(self.controller.sample_time),
                                       self._lockstep_ready, self._lockstep_tick,
                                       self._lockstep_restart)
@@ -121,7 +123,7 @@ class ControllerNode(Node):
         if 'setpoint_profile' in changed:
             self._profile = setpoint_signal(changed['setpoint_profile'])
             if self._profile is not None and self._setpoint_pub is None:
-                self._setpoint_pub = self.create_publisher(Float64, 'setpoint', 10)
+                self._setpoint_pub = self.create_publisher(Float64, topics.SETPOINT, 10)
 
     # Topics -----------------------------------------------------------------
 
@@ -139,9 +141,9 @@ class ControllerNode(Node):
     def _on_measurement(self, msg):
         """Keep the latest finite measurement and when it arrived."""
         if self._lockstep is not None:
-            self._counted['measurement'].add(msg.data)
+            self._counted[topics.MEASUREMENT].add(msg.data)
             self._lockstep.run()
-        elif self._accept('measurement', msg.data):
+        elif self._accept(topics.MEASUREMENT, msg.data):
             self._measurement = msg.data
             self._measurement_time = self.get_clock().now()
             if self._event:
@@ -150,10 +152,10 @@ class ControllerNode(Node):
     def _on_setpoint(self, msg):
         """Keep the latest finite setpoint (ignored while a profile is in use)."""
         if self._lockstep is not None:
-            if 'setpoint' in self._counted:
-                self._counted['setpoint'].add(msg.data)
+            if topics.SETPOINT in self._counted:
+                self._counted[topics.SETPOINT].add(msg.data)
                 self._lockstep.run()
-        elif self._profile is None and self._accept('setpoint', msg.data):
+        elif self._profile is None and self._accept(topics.SETPOINT, msg.data):
             self._topic_setpoint = msg.data
 
     # Lockstep ---------------------------------------------------------------
@@ -178,12 +180,12 @@ class ControllerNode(Node):
 
     def _lockstep_tick(self, elapsed):
         """One lockstep sample at ``elapsed`` [ns] after the first tick."""
-        value, instant = self._latest_finite('measurement', elapsed)
+        value, instant = self._latest_finite(topics.MEASUREMENT, elapsed)
         if value is not None:
             self._measurement = value
             self._measurement_time = instant
-        if 'setpoint' in self._counted:
-            self._topic_setpoint = self._latest_finite('setpoint', elapsed)[0]
+        if topics.SETPOINT in self._counted:
+            self._topic_setpoint = self._latest_finite(topics.SETPOINT, elapsed)[0]
         age = None if self._measurement_time is None else \
             (elapsed - self._measurement_time) * 1e-9
         self._lockstep_age = age

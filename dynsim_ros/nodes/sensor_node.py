@@ -68,12 +68,13 @@ class SensorNode(Node):
         self._publisher, self._delivery = output(self, topics.MEASUREMENT, 10,
                                                  self._binding.values)
         self._status_pub = StatusPublisher(self, SENSOR, hardware_id='dynsim_ros sensor')
-        self._input_sub = subscription(self, Float64, 'input', self._on_input_message, 10,
-                                       lockstep)
+        self._input_sub = subscription(self, Float64, topics.SENSOR_INPUT,
+                                       self._on_input_message, 10, lockstep)
         self._event = self._binding['trigger'] == 'event' and not lockstep
         self._lockstep = None
         if self._binding['lockstep']:
-            self._counted = lockstep_inputs(self, self._binding.values, ('input',))['input']
+            self._counted = lockstep_inputs(self, self._binding.values, (topics.SENSOR_INPUT,))[
+                topics.SENSOR_INPUT]
             self._lockstep = Follower(self, self._binding.values,
                                       to_ns(self._binding['sample_time']),
                                       self._lockstep_ready, self._lockstep_sample,
@@ -121,7 +122,7 @@ class SensorNode(Node):
             self.rejected += 1
             self.get_logger().warning(
                 f'ignored a non-finite input sample ({msg.data!r}) on '
-                f"'{self.resolve_topic_name('input')}'; {self.rejected} so far",
+                f"'{self.resolve_topic_name(topics.SENSOR_INPUT)}'; {self.rejected} so far",
                 throttle_duration_sec=WARN_PERIOD)
             return
         self._latest = float(msg.data)
