@@ -132,6 +132,20 @@ def share(*parts):
     return str(INSTALL.joinpath('share', 'dynsim_ros', *parts))
 
 
+#: Frames a real-time test plant catches up before it slips: 3 s at 100 Hz.  Other test
+#: runs on the two cores can stall a plant for a second or more, and a slip (a gap in the
+#: frames, an unhealthy run) would fail a test that is about something else.
+LOADED_CATCH_UP = 300
+
+
+def catch_up_file(tmp_path, plant_fqn):
+    """Write a params file giving the plant node ``plant_fqn`` LOADED_CATCH_UP; return it."""
+    path = tmp_path / 'loaded_catch_up.yaml'
+    path.write_text(f'{plant_fqn}:\n  ros__parameters:\n'
+                    f'    max_catch_up_frames: {LOADED_CATCH_UP}\n')
+    return str(path)
+
+
 @pytest.fixture(scope='module')
 def ros_module():
     """Initialise rclpy (its default context) for one test module; shut it down after."""

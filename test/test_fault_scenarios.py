@@ -11,7 +11,7 @@ step while it lasts; after it the level rises at most at the full valve's
 import subprocess
 import textwrap
 
-from conftest import installed
+from conftest import catch_up_file, installed
 from dynsim_ros.loop import offline
 from dynsim_ros.loop.evaluation import evaluate
 from dynsim_ros.loop.report import format_report
@@ -169,7 +169,8 @@ def _never_rises(series):
 def test_scheduled_fault_reaches_the_running_plant_as_offline(tmp_path):
     """Online the runner sets the fault on the plant: with no valve the level only drains."""
     path = fault_file(tmp_path, LOST_VALVE, extra='    description: valve lost\n')
-    sc = load_scenario('tank_faulty', path=path, duration=3.0)
+    sc = load_scenario('tank_faulty', path=path, duration=3.0,
+                       params_files=(catch_up_file(tmp_path, '/tank/tank'),))
     from dynsim_ros.loop import online
     runs = {'offline': offline.run(sc)}
     runs['online'], health = online.run(sc)

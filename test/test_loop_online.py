@@ -40,7 +40,7 @@ step) so that all runs take well under two minutes.
 import re
 import subprocess
 
-from conftest import installed
+from conftest import installed, LOADED_CATCH_UP
 from dynsim_ros.loop import offline, online
 from dynsim_ros.loop.evaluation import evaluate
 from dynsim_ros.loop.processes import OnlineError
@@ -68,7 +68,7 @@ def _assert_within(key, value, envelope, tol):
 
 
 #: Plant frames one late wake-up may catch up before it slips, in these tests.
-CATCH_UP = 300
+CATCH_UP = LOADED_CATCH_UP
 
 #: Largest share of latency samples beyond the offline ``sample`` model.
 BEYOND_MODEL_SHARE = 0.10

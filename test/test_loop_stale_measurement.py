@@ -14,6 +14,7 @@ import signal
 import threading
 import time
 
+from conftest import catch_up_file
 from dynsim_ros.loop import online
 from dynsim_ros.loop.scenario import load_scenario
 import numpy as np
@@ -40,9 +41,10 @@ def _child(name):
 
 @pytest.mark.ros
 @pytest.mark.slow
-def test_a_stale_measurement_in_a_namespaced_scenario_is_reported():
+def test_a_stale_measurement_in_a_namespaced_scenario_is_reported(tmp_path):
     """SIGSTOP the sensor past measurement_timeout: the run is unhealthy and says why."""
-    scenario = load_scenario('tank', duration=4.0)
+    scenario = load_scenario('tank', duration=4.0,
+                             params_files=(catch_up_file(tmp_path, '/tank/tank'),))
     assert scenario.namespace == '/tank'
     paused = {}
 

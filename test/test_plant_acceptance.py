@@ -35,7 +35,7 @@ import signal
 import subprocess
 import time
 
-from conftest import installed, share
+from conftest import installed, LOADED_CATCH_UP, share
 from diagnostic_msgs.msg import DiagnosticArray
 from dynsim_ros.models import MODELS
 from dynsim_ros.nodes.service_calls import RESEND_PERIOD
@@ -60,7 +60,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 H = 0.01
 #: Real-time instances catch up stalls of up to 3 s (a loaded machine) instead of
 #: slipping, so their stamps stay gap-free.
-CATCH_UP = ('-p', 'max_catch_up_frames:=300')
+CATCH_UP = ('-p', f'max_catch_up_frames:={LOADED_CATCH_UP}')
 H_NS = 10_000_000
 
 #: The diagnostics keys the node documents (plus three per input).

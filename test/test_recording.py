@@ -17,7 +17,7 @@ import subprocess
 import threading
 import time
 
-from conftest import installed
+from conftest import catch_up_file, installed
 from dynsim_ros.loop import offline
 from dynsim_ros.loop.evaluation import evaluate
 from dynsim_ros.loop.plots import plot_run, PlotError
@@ -437,9 +437,8 @@ def test_loop_record_is_complete_and_report_reprints_the_live_numbers(tmp_path):
         ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')]
     # One run, healthy or not (a loaded machine may make it exit 3): what is checked is
     # that the bag holds what was published and the report says what loop said. The
-    # plant catches up stalls of up to 1 s, so the judged window keeps every frame.
-    budget = tmp_path / 'catch_up.yaml'
-    budget.write_text('/tank/tank:\n  ros__parameters:\n    max_catch_up_frames: 100\n')
+    # plant catches up stalls of up to 3 s, so the judged window keeps every frame.
+    budget = catch_up_file(tmp_path, '/tank/tank')
     bag = tmp_path / 'tank_bag'
     listener = _Listener('/tank', known)
     try:
