@@ -9,7 +9,8 @@ set +u
 # shellcheck source=/dev/null
 source "$here/scripts/env.sh"
 set -u
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 100) + 1 ))}"
+# A domain in 1..29 unless one is set: test runs take theirs from 30..232 (test/conftest.py).
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 29) + 1 ))}"
 cd "$here"
 if [ $# -eq 0 ]; then set -- all; fi
 exec "$here/install/dynsim_ros/lib/dynsim_ros/loop" "$@"

@@ -27,7 +27,8 @@ def test_sigterm_to_loop_record_leaves_a_complete_bag(tmp_path):
                             text=True)
     try:
         # Stop it once the whole loop is being written: metadata.yaml is rewritten
-        # with every chunk, so wait until it counts commands from the controller.
+        # with every chunk, so wait until it counts the plant's frames and the
+        # controller's commands (the nodes start together: either may come first).
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and proc.poll() is None:
             meta = bag / 'metadata.yaml'
@@ -36,7 +37,7 @@ def test_sigterm_to_loop_record_leaves_a_complete_bag(tmp_path):
                 topics = info.get('rosbag2_bagfile_information', {}).get(
                     'topics_with_message_count', [])
                 counted = {t['topic_metadata']['name']: t['message_count'] for t in topics}
-                if counted.get('/tank/command', 0) > 20:
+                if counted.get('/tank/command', 0) > 20 and counted.get('/tank/state', 0) > 150:
                     break
             time.sleep(0.2)
         assert proc.poll() is None, 'loop ended before it was stopped'
