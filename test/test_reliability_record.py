@@ -14,6 +14,11 @@ import pytest
 import yaml
 
 
+#: A topic of each node of the tank loop, and the diagnostics.
+LOOP_TOPICS = ('/tank/state', '/tank/level', '/tank/measurement', '/tank/command',
+               '/diagnostics')
+
+
 @pytest.mark.ros
 @pytest.mark.slow
 def test_sigterm_to_loop_record_leaves_a_complete_bag(tmp_path):
@@ -27,8 +32,8 @@ def test_sigterm_to_loop_record_leaves_a_complete_bag(tmp_path):
                             text=True)
     try:
         # Stop it once the whole loop is being written: metadata.yaml is rewritten
-        # with every chunk, so wait until it counts the plant's frames and the
-        # controller's commands (the nodes start together: either may come first).
+        # with every chunk, so wait until it counts every node's topics (the nodes
+        # start together: any may come first) and more than 150 plant frames.
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and proc.poll() is None:
             meta = bag / 'metadata.yaml'
@@ -37,7 +42,8 @@ def test_sigterm_to_loop_record_leaves_a_complete_bag(tmp_path):
                 topics = info.get('rosbag2_bagfile_information', {}).get(
                     'topics_with_message_count', [])
                 counted = {t['topic_metadata']['name']: t['message_count'] for t in topics}
-                if counted.get('/tank/command', 0) > 20 and counted.get('/tank/state', 0) > 150:
+                if (all(counted.get(t, 0) > 0 for t in LOOP_TOPICS)
+                        and counted.get('/tank/state', 0) > 150):
                     break
             time.sleep(0.2)
         assert proc.poll() is None, 'loop ended before it was stopped'
@@ -61,8 +67,7 @@ def test_sigterm_to_loop_record_leaves_a_complete_bag(tmp_path):
                 stamps.append(stamp.sec * 1_000_000_000 + stamp.nanosec)
     assert read == {k: v for k, v in counts.items() if v}
     assert sum(counts.values()) == info['message_count']
-    for topic in ('/tank/state', '/tank/level', '/tank/measurement', '/tank/command',
-                  '/diagnostics'):
+    for topic in LOOP_TOPICS:
         assert read.get(topic, 0) > 0, topic
     # The plant's frames in the bag are 10 ms apart and in order.
     assert len(stamps) > 100
