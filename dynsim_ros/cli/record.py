@@ -75,6 +75,7 @@ def main(argv=None):
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
+    from dynsim_ros.nodes.common import shutdown
     from dynsim_ros.recording.recorder import Recorder
     context = Context()
     rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
@@ -93,7 +94,7 @@ def main(argv=None):
         recorder.destroy_node()
     finally:
         writer.close()
-        rclpy.try_shutdown(context=context)
+        shutdown(context)
     counts = writer.counts()
     print(f'{PROG}: {sum(counts.values())} messages on {len(counts)} topics in '
           f'{writer.directory}', file=sys.stderr, flush=True)

@@ -15,6 +15,7 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from dynsim_ros.nodes.common import shutdown
 from dynsim_ros.nodes.lockstep import DurableSubscription, take_over_time_source
 from dynsim_ros.runtime.diagnostics import CONTROLLER, PLANT, SENSOR, SIGNAL, status_name
 from dynsim_ros.runtime.topics import CLOCK, COMMAND, DIAGNOSTICS, MEASUREMENT, SETPOINT, STATE
@@ -287,4 +288,4 @@ class MonitorThread:
             if self.extra is not None:
                 self.extra.destroy_node()
             self.monitor.destroy_node()
-            rclpy.try_shutdown(context=self.context)
+            shutdown(self.context)

@@ -346,5 +346,20 @@ def run_nodes(factory, args=None, executor_class=None):
     finally:
         for node in nodes:
             node.destroy_node()
-        rclpy.try_shutdown()
+        shutdown(None)
     return status
+
+
+def shutdown(context):
+    """
+    Shut rclpy's ``context`` down (None: the default one) unless it is already.
+
+    rclpy's signal handler shuts a context down from its own thread: it can
+    do so between ``try_shutdown``'s check and its call, which then raises
+    ``RCLError`` (shutdown already called). That is a clean stop.
+    """
+    try:
+        rclpy.try_shutdown(context=context)
+    except RuntimeError:
+        if (context or rclpy.get_default_context()).ok():
+            raise
