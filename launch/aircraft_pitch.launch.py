@@ -8,11 +8,7 @@ measures ``/aircraft_pitch/pitch`` and the controller steps the pitch command
 by 0.2 rad five seconds after it starts.  The ``loop aircraft_pitch``
 command starts the same nodes and judges the run.
 
-Arguments (``dynsim_ros.loop.launching.LAUNCH_ARGUMENTS``, ``doc/scenario.md``):
-``use_sim_time:=true``, ``controller:=builtin|external``,
-``clock:=none|paced|lockstep``, ``real_time_factor:=R`` and an extra
-``params_file:=FILE``, e.g. ``controller:=external clock:=lockstep`` to put
-a controller of yours in the loop.
+Arguments: ``doc/scenario.md`` (section "Launch files").
 """
 
 from dynsim_ros.loop.launching import launch_description

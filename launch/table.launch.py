@@ -8,11 +8,7 @@ force on ``/table/disturbance`` five seconds after it starts, and the
 sensor measures ``/table/position``.  The ``loop table`` command starts the
 same nodes and judges the run.
 
-Arguments (``dynsim_ros.loop.launching.LAUNCH_ARGUMENTS``, ``doc/scenario.md``):
-``use_sim_time:=true``, ``controller:=builtin|external``,
-``clock:=none|paced|lockstep``, ``real_time_factor:=R`` and an extra
-``params_file:=FILE``, e.g. ``controller:=external clock:=lockstep`` to put
-a controller of yours in the loop.
+Arguments: ``doc/scenario.md`` (section "Launch files").
 """
 
 from dynsim_ros.loop.launching import launch_description

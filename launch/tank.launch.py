@@ -7,11 +7,7 @@ Starts the plant, sensor and controller nodes in the namespace ``/tank`` with
 steps its setpoint from 0 to 0.2 m five seconds after it starts.  The
 ``loop tank`` command starts the same nodes and judges the run.
 
-Arguments (``dynsim_ros.loop.launching.LAUNCH_ARGUMENTS``, ``doc/scenario.md``):
-``use_sim_time:=true``, ``controller:=builtin|external``,
-``clock:=none|paced|lockstep``, ``real_time_factor:=R`` and an extra
-``params_file:=FILE``, e.g. ``controller:=external clock:=lockstep`` to put
-a controller of yours in the loop.
+Arguments: ``doc/scenario.md`` (section "Launch files").
 """
 
 from dynsim_ros.loop.launching import launch_description

@@ -79,7 +79,12 @@ def main():
         pass
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            rclpy.try_shutdown()
+        except RuntimeError:
+            # Ctrl-C's handler shut the context down a moment before: fine.
+            if rclpy.ok():
+                raise
 
 
 if __name__ == '__main__':

@@ -102,8 +102,8 @@ def input_function(model, inputs=None):
     if unknown:
         raise ValueError(f"unknown input '{unknown[0]}' for plant '{model.name}'; its inputs: "
                          + (', '.join(names) or 'none'))
-    given = [(i, inputs[name], getattr(inputs[name], 'before', inputs[name]),
-              *model.input_range(name)) for i, name in enumerate(names) if name in inputs]
+    given = [(i, inputs[name], *model.input_range(name))
+             for i, name in enumerate(names) if name in inputs]
     size = len(names)
 
     def refuse(i, value, t, low, high):
@@ -114,28 +114,24 @@ def input_function(model, inputs=None):
                 f"input '{names[i]}' = {value!r} at t = {t:g} s is not allowed: "
                 f'a finite number in [{low:g}, {high:g}]')
 
-    def u(t):
-        """Return the input vector at time ``t`` [s]."""
-        values = np.zeros(size)
-        for i, function, _, low, high in given:
-            value = function(t)
-            # Fast path: a float in range that is not infinite (inf - inf is nan).
-            if not (value.__class__ is float and low <= value <= high and value - value == 0.0):
-                refuse(i, value, t, low, high)
-            values[i] = value
-        return values
+    def sampler(entries):
+        """Return ``f(t)``: the input vector of ``entries`` ``(i, function, low, high)``."""
+        def at(t):
+            """Return the input vector at ``t`` [s]."""
+            values = np.zeros(size)
+            for i, function, low, high in entries:
+                value = function(t)
+                # Fast path: a float in range that is not infinite (inf - inf is nan).
+                if not (value.__class__ is float and low <= value <= high
+                        and value - value == 0.0):
+                    refuse(i, value, t, low, high)
+                values[i] = value
+            return values
+        return at
 
-    def before(t):
-        """Return the input vector just before ``t`` (each function's ``before``, if any)."""
-        values = np.zeros(size)
-        for i, _, function, low, high in given:
-            value = function(t)
-            if not (value.__class__ is float and low <= value <= high and value - value == 0.0):
-                refuse(i, value, t, low, high)
-            values[i] = value
-        return values
-
-    u.before = before
+    u = sampler(given)
+    # Just before t: each function's own ``before`` where it has one.
+    u.before = sampler([(i, getattr(f, 'before', f), low, high) for i, f, low, high in given])
     return u
 
 
