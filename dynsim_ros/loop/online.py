@@ -424,6 +424,10 @@ def run(scenario, log=None, writer=None, clock='wall', real_time_factor=1.0,
     trace, health = judge(scenario, state.monitor.records, t_step, codes, state.logdir, plan,
                           state.monitor.wall)
     health.wall_time = wall_end - state.started_wall
+    if plan.clock == 'lockstep':
+        # Our nodes may run ahead of /clock (lockstep_lead), so the monitor hears the step
+        # before its clock reaches it; the trace has the step's exact time.
+        end = trace.step_time(step) + duration + 3 * h
     health.sim_time = end if plan.clocked else health.wall_time
     if not health.healthy:
         for proc in state.processes:
