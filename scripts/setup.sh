@@ -4,6 +4,10 @@
 # - With a ROS 2 Jazzy already sourced (ROS_DISTRO=jazzy) the venv sees that
 #   installation (--system-site-packages) and no ROS wheels are installed.
 # - Otherwise ROS 2 Jazzy comes from PyPI wheels into the venv.
+# - DYNSIM_ROS_TOOLS=DIR names a local wheelhouse of ROS tools (ros2cli, launch,
+#   launch_testing, simulation_interfaces, ...): DIR/requirements.txt is installed
+#   with DIR/wheels (or DIR) as a find-links source.  .ci/run passes
+#   ../shared/ros-tools when it exists.
 # Idempotent: pip runs only when the requirement lists changed; the colcon
 # build is incremental.  Source scripts/env.sh afterwards to use the result.
 set -euo pipefail
@@ -31,13 +35,21 @@ if [ ! -x "$venv/bin/python" ]; then
   fi
 fi
 
+find_links=()
+if [ -n "${DYNSIM_ROS_TOOLS:-}" ]; then
+  tools=$(cd "$DYNSIM_ROS_TOOLS" && pwd) || { echo "[setup] error: DYNSIM_ROS_TOOLS=$DYNSIM_ROS_TOOLS is not a directory" >&2; exit 2; }
+  [ -f "$tools/requirements.txt" ] || { echo "[setup] error: DYNSIM_ROS_TOOLS=$tools holds no requirements.txt" >&2; exit 2; }
+  reqs+=("$tools/requirements.txt")
+  if [ -d "$tools/wheels" ]; then find_links=(--find-links "$tools/wheels"); else find_links=(--find-links "$tools"); fi
+fi
+
 stamp="$venv/.dynsim_requirements"
-want=$(printf '%s\n' "$mode" && cat "${reqs[@]}")
+want=$(printf '%s\n' "$mode" "${find_links[@]}" && cat "${reqs[@]}")
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "[setup] installing requirements ($mode)"
   args=()
   for r in "${reqs[@]}"; do args+=(-r "$r"); done
-  "$venv/bin/python" -m pip install -q --disable-pip-version-check "${args[@]}" \
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check "${find_links[@]}" "${args[@]}" \
     2> >(grep -v "is ignored: it is neither a file nor a directory" >&2)
   printf '%s' "$want" > "$stamp"
 else

@@ -16,14 +16,13 @@ import os
 import re
 import sys
 
-from dynsim_ros.settings.paramfile import ParamFileError, read_blocks
+from dynsim_ros.settings.paramfile import ParamFileError, read_blocks, read_yaml
 from dynsim_ros.settings.params import ParameterError
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 import rclpy
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-import yaml
 
 #: Shortest interval between two repeated warnings of one kind [s].
 WARN_PERIOD = 5.0
@@ -224,10 +223,9 @@ def _unreadable_params_file(args):
     """
     for path in params_files(args):
         try:
-            with open(path, encoding='utf-8') as stream:
-                yaml.safe_load(stream)
-        except (OSError, UnicodeDecodeError, yaml.YAMLError):
-            return _file_problem(path) or f"params file '{path}' cannot be read as YAML"
+            read_yaml(path)
+        except ParamFileError as err:
+            return str(err)
     return None
 
 

@@ -18,7 +18,9 @@ wildcards: ``*`` matches within one name token, ``**`` any number of tokens
 dotted names (``a: {b: 1}`` is ``a.b = 1``).
 
 Scalars follow YAML 1.1 as ROS reads it, except that every number spelled
-like one is a number (PyYAML alone reads ``1e-3`` as a string).
+like one is a number (PyYAML alone reads ``1e-3`` as a string).  YAML tags
+are ignored as rcl ignores them, but for ``!!str``: launch_ros writes lists
+as ``!!python/tuple [...]``, read here as the plain list.
 
 Every problem with a file is a :class:`ParamFileError` whose one-line
 message names the file, the line when known, and what is expected.
@@ -44,8 +46,24 @@ class ParamFileError(ValueError):
     """A parameters file that cannot be used; the message says why."""
 
 
+_STR_TAG = 'tag:yaml.org,2002:str'
+
+
 class _Loader(yaml.SafeLoader):
-    """Safe YAML loader that also reads ``1e-3`` and ``1.0e3`` as numbers."""
+    """Safe YAML loader that reads numbers as rcl does and ignores tags as rcl does."""
+
+    def compose_node(self, parent, index):
+        """Compose a node, replacing an explicit tag (but ``!!str``) by the implicit one."""
+        node = super().compose_node(parent, index)
+        if isinstance(node, yaml.ScalarNode):
+            if node.tag != _STR_TAG:
+                plain = node.style is None
+                node.tag = self.resolve(yaml.ScalarNode, node.value, (plain, not plain))
+        elif isinstance(node, yaml.SequenceNode):
+            node.tag = self.DEFAULT_SEQUENCE_TAG
+        elif isinstance(node, yaml.MappingNode):
+            node.tag = self.DEFAULT_MAPPING_TAG
+        return node
 
 
 _Loader.add_implicit_resolver('tag:yaml.org,2002:float', _FLOAT, list('-+0123456789.'))
@@ -100,6 +118,31 @@ def _walk(mapping, prefix, blocks, path):
     return blocks
 
 
+def read_yaml(path):
+    """
+    Return the YAML document of the file ``path``, read as rcl reads parameter files.
+
+    Raises
+    ------
+    ParamFileError
+        When the file cannot be read or is not valid YAML.
+
+    """
+    try:
+        with open(path, encoding='utf-8') as stream:
+            text = stream.read()
+    except (OSError, UnicodeDecodeError) as err:
+        reason = err.strerror if isinstance(err, OSError) and err.strerror else err
+        raise ParamFileError(f"params file '{path}' cannot be read: {_one_line(reason)}") from None
+    try:
+        return yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as err:
+        line, column, problem = _yaml_problem(err)
+        where = f' (line {line}, column {column})' if line is not None else ''
+        raise ParamFileError(
+            f"params file '{path}' is not valid YAML{where}: {problem}; " + EXPECTED) from None
+
+
 def read_blocks(path):
     """
     Return every ``(node_name, parameters)`` block of a parameters file, in file order.
@@ -114,19 +157,7 @@ def read_blocks(path):
         ``ros__parameters`` block.
 
     """
-    try:
-        with open(path, encoding='utf-8') as stream:
-            text = stream.read()
-    except (OSError, UnicodeDecodeError) as err:
-        reason = err.strerror if isinstance(err, OSError) and err.strerror else err
-        raise ParamFileError(f"params file '{path}' cannot be read: {_one_line(reason)}") from None
-    try:
-        data = yaml.load(text, Loader=_Loader)
-    except yaml.YAMLError as err:
-        line, column, problem = _yaml_problem(err)
-        where = f' (line {line}, column {column})' if line is not None else ''
-        raise ParamFileError(
-            f"params file '{path}' is not valid YAML{where}: {problem}; " + EXPECTED) from None
+    data = read_yaml(path)
     blocks = _walk(data, '', [], path) if isinstance(data, dict) else []
     if not blocks:
         raise ParamFileError(f"params file '{path}' has no ros__parameters block; " + EXPECTED)
