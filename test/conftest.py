@@ -1,8 +1,10 @@
 """Shared test fixtures: an isolated ROS domain and the installed executables."""
 
 import fcntl
+import importlib.util
 import os
 import pathlib
+import shutil
 import subprocess
 
 import pytest
@@ -169,3 +171,55 @@ def fmus(tmp_path_factory):
     """Return ``{variant: path}`` of the test FMUs, built once per session (test/fmu_build.py)."""
     from fmu_build import build_all
     return build_all(tmp_path_factory.mktemp('fmus'))
+
+
+#: How to get the real ROS tools (ros2cli, launch, launch_testing, simulation_interfaces).
+ROS_TOOLS_INSTALL = ('install the ROS 2 Jazzy tools: DYNSIM_ROS_TOOLS=../shared/ros-tools '
+                     'scripts/setup.sh (pip install --find-links ../shared/ros-tools/wheels '
+                     '-r ../shared/ros-tools/requirements.txt), or source a ROS 2 Jazzy '
+                     'installation (apt: ros-jazzy-ros-base ros-jazzy-launch-testing-ros '
+                     'ros-jazzy-simulation-interfaces)')
+
+
+def missing_ros_tools(names):
+    """
+    Return the ones of ``names`` that are not here.
+
+    A name with a ``/`` or one of ``ros2``, ``launch_test`` is an executable on
+    PATH; any other name is a Python module (``launch_ros``, ``launch_testing``,
+    ``simulation_interfaces``, ...).
+    """
+    missing = []
+    for name in names:
+        if name in ('ros2', 'launch_test'):
+            found = shutil.which(name) is not None
+        else:
+            try:
+                found = importlib.util.find_spec(name) is not None
+            except (ImportError, ValueError):
+                found = False
+        if not found:
+            missing.append(name)
+    return missing
+
+
+def require_ros_tools(*names):
+    """
+    Skip the calling test when a ROS tool of ``names`` is missing; fail instead under CI.
+
+    With ``CI=true`` a missing tool is a failure, so that a CI run without the
+    tools cannot pass by skipping what it was meant to check.
+    """
+    missing = missing_ros_tools(names)
+    if not missing:
+        return
+    reason = f'needs {", ".join(missing)}: {ROS_TOOLS_INSTALL}'
+    if os.environ.get('CI', '').lower() == 'true':
+        pytest.fail(f'CI=true and a ROS tool is missing: {reason}', pytrace=False)
+    pytest.skip(reason)
+
+
+def pytest_runtest_setup(item):
+    """Check ``@pytest.mark.ros_tools(NAME, ...)``: see :func:`require_ros_tools`."""
+    for mark in item.iter_markers(name='ros_tools'):
+        require_ros_tools(*mark.args)
