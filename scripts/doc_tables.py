@@ -228,8 +228,11 @@ def executables():
         module, function = target.split(':')
         if function in plant_of:
             cls = MODELS[plant_of[function]]
-            what = f'plant node `{cls.name}`: ' + _first_line(
-                inspect.getmodule(cls).__doc__)
+            what = _first_line(inspect.getmodule(cls).__doc__)
+            word = what.split()[0]
+            if word[1:].islower() or len(word) == 1:
+                what = what[0].lower() + what[1:]
+            what = f'plant node `{cls.name}`, {what}'
         else:
             path = ROOT / (module.replace('.', '/') + '.py')
             what = _first_line(ast.get_docstring(ast.parse(path.read_text())))
