@@ -137,7 +137,7 @@ def test_plant_killed_sensor_warns_restarted_plant_runs_the_loop_again(rig):
     rig.start('plant')
     # The new plant starts over, at frame 0 and its initial (empty) level, and the loop
     # fills it again.  The probe may discover the new process only seconds after it
-    # started (DDS discovery of a restarted process, README "Reliability"), too late to
+    # started (DDS discovery of a restarted process, BENCHMARKS.md "Reliability"), too late to
     # see the level at 0; so a start from frame 0 is read from the plant's diagnostics: a
     # status that arrived 1 s after the restart (the killed plant's are long in) counts no
     # more frames than the new process can have run since it was started.

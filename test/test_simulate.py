@@ -119,7 +119,7 @@ def test_every_plant_runs_with_defaults(plant, fmus):
 
 
 def test_default_duration_is_10_s():
-    """Without --duration the run is the README's 10 s: rows at t = 0, 0.5, ..., 10."""
+    """Without --duration the run is doc/simulate.md's 10 s: rows at t = 0, 0.5, ..., 10."""
     _, rows = table(simulate('tank', '--step-size', '0.5').stdout)
     assert [row[0] for row in rows] == [0.5 * n for n in range(21)]
 

@@ -563,7 +563,7 @@ def _lag_input(t):
 
 
 def _policy_input(policy, n, c, h):
-    """Return the input the README's policy gives a stage at t_n + c h."""
+    """Return the input doc/integrators.md's policy gives a stage at t_n + c h."""
     u = [_lag_input(max(n - j, 0) * h) for j in range(3)]    # u_n, u_(n-1), u_(n-2)
     if policy == 'hold' or n == 0:
         return u[0]
