@@ -255,8 +255,12 @@ def main(argv=None):
                          or args.controller_command):
         p.error('--offline runs our own nodes without ROS: it takes neither --clock nor '
                 '--controller external nor --controller-command')
-    if args.controller_command is not None and not args.controller_command.strip():
-        p.error('--controller-command is empty: give the command that starts the controller')
+    if args.controller_command is not None:
+        from dynsim_ros.loop.processes import command_argv
+        try:
+            command_argv(args.controller_command)
+        except ValueError as err:
+            p.error(str(err))
     names = _names(args, p)
     _writable(args.csv, '--csv', p)
     _writable(args.json, '--json', p)

@@ -9,8 +9,7 @@ context) and waits for a node that subscribes ``measurement`` and
 user's command with :func:`controller_argv`.
 """
 
-import shlex
-
+from dynsim_ros.loop.processes import command_argv
 from dynsim_ros.nodes.lockstep import Follower, output
 from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.clock import to_ns
@@ -141,22 +140,18 @@ def controller_argv(command, scenario, clocked):
     """
     Return the argv of the user's controller command in the scenario's namespace.
 
-    ``command`` is split as a shell would (no shell runs); the namespace and,
-    when clocked, ``use_sim_time`` are added as ROS arguments.
+    ``command`` is split as a shell would (no shell runs,
+    :func:`dynsim_ros.loop.processes.command_argv`); the namespace and, when
+    clocked, ``use_sim_time`` are added as ROS arguments.
 
     Raises
     ------
     ValueError
-        For a command that is empty or cannot be split.
+        For a command that is empty or cannot be split, or whose program
+        cannot be started (not found, not executable).
 
     """
-    try:
-        argv = shlex.split(command)
-    except ValueError as err:
-        raise ValueError(f'--controller-command {command!r} cannot be split: {err}') from None
-    if not argv:
-        raise ValueError('--controller-command is empty: give the command that starts the '
-                         'controller node')
+    argv = command_argv(command)
     argv += ['--ros-args', '-r', f'__ns:={scenario.namespace}']
     if clocked:
         argv += ['-p', 'use_sim_time:=true']

@@ -163,7 +163,12 @@ class _Run:
         """Start the user's controller command in the scenario's namespace."""
         argv = controller_argv(command, self.scenario, self.plan.clocked)
         launch = NodeLaunch('controller', argv[0], USER_CONTROLLER)
-        self.processes.append(NodeProcess(launch, argv, self.logdir, log_name='user_controller'))
+        try:
+            proc = NodeProcess(launch, argv, self.logdir, log_name='user_controller')
+        except OSError as err:      # removed or made unrunnable since it was checked
+            raise OnlineError(f"the controller command's program '{argv[0]}' cannot be "
+                              f'started: {err.strerror}') from None
+        self.processes.append(proc)
 
     def wait_external(self, timeout):
         """Wait for a node that subscribes measurement and setpoint and publishes command."""

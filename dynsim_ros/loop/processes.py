@@ -2,6 +2,8 @@
 
 import os
 import pathlib
+import shlex
+import shutil
 import signal
 import subprocess
 
@@ -33,6 +35,44 @@ def executable(name):
     if not path.exists():
         raise OnlineError(f'{path} is missing: rebuild with scripts/setup.sh')
     return str(path)
+
+
+def command_argv(command, option='--controller-command'):
+    """
+    Return the argv of a user's command line, checking that its program can be started.
+
+    ``command`` is split as a shell would (no shell runs).  The program is
+    the first word: a path (it has a ``/``) must be an executable file, a
+    bare name must be found on ``PATH``.
+
+    Raises
+    ------
+    ValueError
+        For a command that is empty or cannot be split, or whose program is
+        not found or not executable; the message names ``option`` and the program.
+
+    """
+    try:
+        argv = shlex.split(command)
+    except ValueError as err:
+        raise ValueError(f'{option} {command!r} cannot be split: {err}') from None
+    if not argv:
+        raise ValueError(f'{option} is empty: give the command that starts the controller '
+                         'node')
+    program = argv[0]
+    if os.sep in program:
+        path = pathlib.Path(program)
+        if not path.is_file():
+            raise ValueError(f"{option}: the program '{program}' does not exist (or is not a "
+                             'file)')
+        if not os.access(path, os.X_OK):
+            raise ValueError(f"{option}: the program '{program}' is not executable: chmod +x "
+                             f'it, or start it through its interpreter (e.g. python3 '
+                             f'{shlex.quote(program)})')
+    elif shutil.which(program) is None:
+        raise ValueError(f"{option}: the program '{program}' is not found on PATH (give its "
+                         'path, or an executable file)')
+    return argv
 
 
 def command_line(scenario, launch):

@@ -10,11 +10,13 @@ own) with ``--json`` and ``--csv`` into a directory, and returns a
 ``examples/hil``.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 import json
 import os
 import pathlib
 import random
+import shlex
 import signal
 import subprocess
 import tempfile
@@ -99,6 +101,44 @@ def _loop_executable():
         raise LoopError(str(err)) from None
 
 
+def command_text(controller_command) -> str:
+    """
+    Return a :func:`run_loop` ``controller_command`` as ``loop --controller-command`` text.
+
+    A string is passed on as it is (``loop`` splits it with shell rules); a
+    sequence of arguments is joined with shell quoting (:func:`shlex.join`),
+    so that ``loop``'s split gives exactly these arguments back, spaces and
+    quotes included.
+
+    Raises
+    ------
+    TypeError
+        For anything but a string or a sequence of strings (or path-like objects).
+    ValueError
+        For an empty command.
+
+    """
+    if isinstance(controller_command, str):
+        text = controller_command
+    elif isinstance(controller_command, Sequence) and not isinstance(
+            controller_command, (bytes, bytearray)):
+        args = []
+        for arg in controller_command:
+            if not isinstance(arg, (str, os.PathLike)) or not isinstance(os.fspath(arg), str):
+                raise TypeError(f'controller_command: every argument must be a str (or a '
+                                f'path), not {type(arg).__name__} {arg!r}')
+            args.append(os.fspath(arg))
+        text = shlex.join(args)
+    else:
+        raise TypeError(f'controller_command must be a str (a command line, split with shell '
+                        f'rules) or a sequence of arguments, not '
+                        f'{type(controller_command).__name__} {controller_command!r}')
+    if not text.strip():
+        raise ValueError('controller_command is empty: give the command that starts the '
+                         'controller node')
+    return text
+
+
 def loop_argv(scenario, *, clock='lockstep', controller='builtin', controller_command=None,
               params_files=(), duration=None, real_time_factor=1.0):
     """
@@ -106,8 +146,11 @@ def loop_argv(scenario, *, clock='lockstep', controller='builtin', controller_co
 
     Raises
     ------
+    TypeError
+        For a ``controller_command`` that is neither a string nor a sequence.
     ValueError
-        For a clock, controller or real-time factor that is not allowed.
+        For a clock, controller or real-time factor that is not allowed, or
+        an empty ``controller_command``.
 
     """
     if clock not in CLOCKS:
@@ -126,10 +169,11 @@ def loop_argv(scenario, *, clock='lockstep', controller='builtin', controller_co
         argv += ['--clock', clock]
         if clock == 'paced':
             argv += ['--real-time-factor', repr(float(real_time_factor))]
-    if controller == 'external' or controller_command:
+    command = None if controller_command is None else command_text(controller_command)
+    if controller == 'external' or command is not None:
         argv += ['--controller', 'external']
-    if controller_command:
-        argv += ['--controller-command', str(controller_command)]
+    if command is not None:
+        argv += ['--controller-command', command]
     return argv
 
 
@@ -163,9 +207,14 @@ def run_loop(scenario, *, clock='lockstep', controller='builtin', controller_com
         ``builtin`` (the scenario's controller node) or ``external``: the
         runner waits for a node that subscribes ``measurement`` and
         ``setpoint`` and publishes ``command`` in the scenario's namespace.
-    controller_command : str, optional
-        Command line that starts the user's controller; the runner starts it
-        in the scenario's namespace, domain and clock (implies ``external``).
+    controller_command : str or sequence of str, optional
+        What starts the user's controller (implies ``external``): a command
+        line, split with shell rules (``'python3 "my pid.py" -v'``), or a
+        sequence of arguments used as they are, as :mod:`subprocess` takes
+        them (``[sys.executable, 'my pid.py', '-v']``).  The runner starts
+        it in the scenario's namespace, domain and clock; a program that
+        cannot be started (not found, not executable) is a ``LoopError``
+        with ``loop``'s one error line, before any node starts.
     params_files : sequence of str
         Extra ROS 2 parameters files (``loop --params-file``).
     duration : float, optional
@@ -185,8 +234,12 @@ def run_loop(scenario, *, clock='lockstep', controller='builtin', controller_com
     ------
     dynsim_ros.loop.scenario.ScenarioError
         For a scenario (or params file) that cannot be used; nothing is started.
+    TypeError
+        For a ``controller_command`` that is neither a string nor a sequence
+        of strings; nothing is started.
     ValueError
-        For a clock, controller or real-time factor that is not allowed.
+        For a clock, controller or real-time factor that is not allowed, or
+        an empty ``controller_command``.
     LoopError
         When ``loop`` refuses the arguments, crashes or times out.
 
