@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 from dynsim_ros.runtime.clock import NS, Stream, to_ns
 from dynsim_ros.runtime.topics import delivered, MEASUREMENT, SETPOINT
+from dynsim_ros.settings.trigger import event_triggered
 import yaml
 
 #: The clocks a loop runs under: the system clock, or the clock node.
@@ -133,9 +134,12 @@ def plan(scenario, clock='wall', real_time_factor=1.0, controller='builtin',
     if clock == 'wall':
         return result
     frame = to_ns(scenario.publish_period)
-    sensor = to_ns(scenario.sample_time('sensor'))
-    control = to_ns(scenario.sample_time('controller'))
     external = controller == 'external'
+    # An event-triggered node acts at each sample of its input (doc/clock.md).
+    sensor = frame if event_triggered(scenario.params['sensor']) else \
+        to_ns(scenario.sample_time('sensor'))
+    control = sensor if not external and event_triggered(scenario.params['controller']) \
+        else to_ns(scenario.sample_time('controller'))
     command_offset = control if external else 0
     roles = {'plant': {}, 'sensor': {}, 'controller': {}}
     if scenario.disturbance_input:

@@ -10,7 +10,8 @@ the verdict: ``doc/loop.md``.
 from dataclasses import dataclass, field
 
 from dynsim_ros.runtime.diagnostics import (
-    ControllerKeys, ERROR, flag, input_key, number, PlantKeys)
+    CONTROLLER, ControllerKeys, ERROR, flag, input_key, number, PlantKeys, SENSOR, SensorKeys)
+from dynsim_ros.runtime.event_interval import PREFIX
 from dynsim_ros.runtime.plant_health import RUNNING
 import numpy as np
 
@@ -195,6 +196,21 @@ def stale_measurement(controller_statuses, start, end):
     return None
 
 
+def interval_mismatch(statuses, key):
+    """
+    Return the last status message that reports ``key`` (an interval mismatch), or None.
+
+    An event-triggered sensor or controller sets ``interval_mismatch`` while
+    its inputs do not come every ``sample_time``
+    (:mod:`dynsim_ros.runtime.event_interval`); its message names both
+    values.  The message is returned from that part on.
+    """
+    for _, _, message, values in reversed(list(statuses)):
+        if flag(values, key):
+            return message[max(message.find(PREFIX), 0):]
+    return None
+
+
 def assess(records, trace, t_step, duration, publish_period, controller_period,
            diagnostics_period):
     """
@@ -220,6 +236,11 @@ def assess(records, trace, t_step, duration, publish_period, controller_period,
     health = Health()
     end = t_step + duration
     _plant_health(health, records['diagnostics'], t_step, end, diagnostics_period)
+    for role, keys in ((SENSOR, SensorKeys), (CONTROLLER, ControllerKeys)):
+        # Their records are keyed by role (loop.monitor.STATUS_RECORDS).
+        mismatch = interval_mismatch(records.get(role, ()), keys.INTERVAL_MISMATCH)
+        if mismatch is not None:
+            health.problems.append(f'the {role}: {mismatch}')
     stale = stale_measurement(records['controller'], t_step, end)
     if stale is not None:
         health.problems.append(f'the controller had a stale measurement during the run '

@@ -34,7 +34,10 @@ no sample of delay under either transport; the command still reaches the
 plant frame after the one it was computed from (the plant computes each
 frame ahead, from the samples in force at its start), under ``sample``.
 Before the first measurement an event-triggered controller commands its
-failsafe value at its ticks, as its node's timer does.
+failsafe value at its ticks, as its node's timer does.  An event-triggered
+node's interval between inputs is checked against its ``sample_time`` as
+the nodes check it (:mod:`dynsim_ros.runtime.event_interval`); a mismatch is
+a ``WARNING`` in the trace's note.
 
 The online loop lies between the two, plus message latencies (well under a
 millisecond on one host) and jitter.  Everything starts together at
@@ -60,12 +63,13 @@ from dynsim_ros.faults.actuator import ActuatorFaults
 from dynsim_ros.loop.traces import Series, Trace
 from dynsim_ros.metrics import peak_abs
 from dynsim_ros.numerics.signals import Signal
+from dynsim_ros.runtime.event_interval import EventIntervals
 from dynsim_ros.sensors.sensor_model import SensorModel
 from dynsim_ros.settings import controller as controller_settings
 from dynsim_ros.settings import plant as plant_settings, signal_source
 from dynsim_ros.settings.params import validate_all
 from dynsim_ros.settings.plant_setup import setup_plant
-from dynsim_ros.settings.trigger import TRIGGERS
+from dynsim_ros.settings.trigger import event_triggered
 import numpy as np
 
 #: Transport models of the offline loop.
@@ -233,8 +237,12 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
     failsafe_command = float(scenario.params['controller'].get('failsafe_command', 0.0))
     value = _value_of(sim, scenario.controlled_output)
     publish_every = int(scenario.plant_setting('publish_every'))
-    sensor_event = scenario.params['sensor'].get('trigger', TRIGGERS[0]) == 'event'
-    control_event = scenario.params['controller'].get('trigger', TRIGGERS[0]) == 'event'
+    sensor_event = event_triggered(scenario.params['sensor'])
+    control_event = event_triggered(scenario.params['controller'])
+    # The nodes' check of an event trigger's input interval against sample_time.
+    intervals = {role: EventIntervals(scenario.sample_time(role), role)
+                 for role, on in (('sensor', sensor_event), ('controller', control_event))
+                 if on}
 
     actuators, fault_values = build_actuators(scenario, sim.model)
     events = _events(scenario, t_step, h)
@@ -272,12 +280,15 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
             fresh = None
             if sensor_event:
                 if n % publish_every == 0:
+                    intervals['sensor'].add(t_ns)
                     fresh = sensor.sample(latest_published)
             elif n % k_sensor == 0:
                 fresh = sensor.sample(previous if delayed and previous is not None
                                       else latest_published)
             if fresh is not None:
                 meas_rec.append((t, fresh))
+                if control_event:
+                    intervals['controller'].add(t_ns)
             if (fresh is not None or (measurement is None and n % k_control == 0)
                     if control_event else n % k_control == 0):
                 r = float(setpoint(t))
@@ -299,7 +310,9 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
         'no delay between the nodes, the online best case')) + ''.join(
         f'; {role} triggered by each {what} (no sample of delay before it)'
         for role, what, on in (('sensor', 'plant frame', sensor_event),
-                               ('controller', 'measurement', control_event)) if on)
+                               ('controller', 'measurement', control_event)) if on) + ''.join(
+        f'; WARNING {role}: {check.message()}' for role, check in intervals.items()
+        if check.mismatch)
     return Trace(mode='offline', output=Series.of(out), setpoint=Series.of(sp_rec),
                  measurement=Series.of(meas_rec), command=Series.of(cmd_rec),
                  disturbance=Series.of(dist_rec) if signal is not None else None,

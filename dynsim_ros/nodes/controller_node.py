@@ -16,6 +16,7 @@ from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.clock import to_ns
 from dynsim_ros.runtime.diagnostics import (
     CONTROLLER, ControllerKeys, ERROR, OK, STATUS_PERIOD, WARN)
+from dynsim_ros.runtime.event_interval import EventIntervals, status_values
 from dynsim_ros.settings.clock import LOCKSTEP_PARAMETERS
 from dynsim_ros.settings.controller import NODE_PARAMETERS, setpoint_signal, TYPE_PARAMETER
 from rclpy.clock import Clock, ClockType
@@ -71,14 +72,22 @@ class ControllerNode(Node):
 
         self._start = self.get_clock().now()
         self._diag_last = (self._start, 0)
-        self._event = values['trigger'] == 'event' and not values['lockstep']
+        event = values['trigger'] == 'event'
+        self._event = event and not values['lockstep']
+        # Event trigger: the interval between the measurements computed on, checked
+        # against sample_time (runtime/event_interval.py).
+        self._intervals = EventIntervals(self.controller.sample_time, CONTROLLER) \
+            if event else None
         self._lockstep = None
         self._lockstep_age = None
         if values['lockstep']:
             inputs = (topics.MEASUREMENT,) + (() if self._profile is not None
                                               else (topics.SETPOINT,))
             self._counted = lockstep_inputs(self, values, inputs)
-            self._lockstep = Follower(self, values, to_ns(self.controller.sample_time),
+            # Event trigger in lockstep: one instant per measurement, on the instant's own.
+            period = self._counted[topics.MEASUREMENT].stream.period if event else \
+                to_ns(self.controller.sample_time)
+            self._lockstep = Follower(self, values, period,
                                       self._lockstep_ready, self._lockstep_tick,
                                       self._lockstep_restart)
         else:
@@ -147,6 +156,7 @@ class ControllerNode(Node):
             self._measurement = msg.data
             self._measurement_time = self.get_clock().now()
             if self._event:
+                self._note_interval(self._measurement_time.nanoseconds)
                 self._tick()
 
     def _on_setpoint(self, msg):
@@ -160,14 +170,26 @@ class ControllerNode(Node):
 
     # Lockstep ---------------------------------------------------------------
 
+    def _note_interval(self, t_ns):
+        """Event trigger: note a measurement computed on at ``t_ns``; say a mismatch once."""
+        mismatch = self._intervals.add(t_ns)
+        if mismatch:
+            self.get_logger().warning(mismatch)
+
+    def _needed(self, counted, elapsed):
+        """Return how many samples of an input instant ``elapsed`` waits for."""
+        if self._intervals is not None and counted is self._counted[topics.MEASUREMENT]:
+            return counted.stream.due(elapsed)      # event: the measurement of the instant
+        return counted.needed_before(elapsed)
+
     def _lockstep_ready(self, elapsed):
         """Return whether the samples made before instant ``elapsed`` have all arrived."""
-        return all(c.ready(c.needed_before(elapsed)) for c in self._counted.values())
+        return all(c.ready(self._needed(c, elapsed)) for c in self._counted.values())
 
     def _latest_finite(self, topic, elapsed):
         """Return ``(value, instant)`` of the latest finite sample made before ``elapsed``."""
         counted = self._counted[topic]
-        for k in range(counted.needed_before(elapsed) - 1, -1, -1):
+        for k in range(self._needed(counted, elapsed) - 1, -1, -1):
             value = counted.values[k]
             if finite(value):
                 return value, counted.stream.instant(k)
@@ -177,9 +199,13 @@ class ControllerNode(Node):
         """Forget the counted samples: the clock went back, the profile starts again."""
         for counted in self._counted.values():
             counted.restart()
+        if self._intervals is not None:
+            self._intervals.restart()
 
     def _lockstep_tick(self, elapsed):
         """One lockstep sample at ``elapsed`` [ns] after the first tick."""
+        if self._intervals is not None and not self._lockstep_event_fresh(elapsed):
+            return
         value, instant = self._latest_finite(topics.MEASUREMENT, elapsed)
         if value is not None:
             self._measurement = value
@@ -190,6 +216,27 @@ class ControllerNode(Node):
             (elapsed - self._measurement_time) * 1e-9
         self._lockstep_age = age
         self._sample(elapsed * 1e-9, age)
+
+    def _lockstep_event_fresh(self, elapsed):
+        """
+        Event trigger in lockstep: return whether instant ``elapsed`` computes.
+
+        It computes on a measurement of the instant, and before the first one
+        commands failsafe at the ``sample_time`` ticks (as the node's timer
+        does); otherwise (a sample the sensor did not deliver) it publishes
+        NaN, so that every instant has its message, as the sensor does.
+        """
+        counted = self._counted[topics.MEASUREMENT]
+        value = counted.values[counted.stream.due(elapsed) - 1]
+        if finite(value):
+            self._note_interval(elapsed)
+            return True
+        if self._measurement is None and elapsed % to_ns(self.controller.sample_time) == 0:
+            return True
+        if self._profile is not None:
+            self._setpoint_pub.publish(Float64(data=float('nan')))
+        self._command_pub.publish(Float64(data=float('nan')))
+        return False
 
     # Sampling ---------------------------------------------------------------
 
@@ -280,6 +327,9 @@ class ControllerNode(Node):
             level = OK
             message = 'controlling' + (' (command saturated)'
                                        if self.controller.saturated else '')
+        if self._intervals is not None and self._intervals.mismatch:
+            level = max(level, WARN)
+            message = f'{message}; {self._intervals.message()}'
         k = ControllerKeys
         fields = {
             k.TYPE: self._type,
@@ -297,6 +347,7 @@ class ControllerNode(Node):
             k.SATURATED_COMMANDS: self.counts['saturated'],
             k.REJECTED_MEASUREMENTS: self.counts['rejected_measurements'],
             k.REJECTED_SETPOINTS: self.counts['rejected_setpoints'],
+            **status_values(self._intervals, k),
         }
         return level, message, fields
 

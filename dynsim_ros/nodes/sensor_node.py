@@ -14,6 +14,7 @@ from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.clock import to_ns
 from dynsim_ros.runtime.diagnostics import (
     NOT_AVAILABLE, OK, SENSOR, SensorKeys, STATUS_PERIOD, WARN)
+from dynsim_ros.runtime.event_interval import EventIntervals, status_values
 from dynsim_ros.sensors import SensorModel
 from dynsim_ros.settings.clock import LOCKSTEP_PARAMETERS
 from dynsim_ros.settings.sensor import all_parameters
@@ -70,13 +71,20 @@ class SensorNode(Node):
         self._status_pub = StatusPublisher(self, SENSOR, hardware_id='dynsim_ros sensor')
         self._input_sub = subscription(self, Float64, topics.SENSOR_INPUT,
                                        self._on_input_message, 10, lockstep)
-        self._event = self._binding['trigger'] == 'event' and not lockstep
+        event = self._binding['trigger'] == 'event'
+        self._event = event and not lockstep
+        # Event trigger: the interval between input samples, checked against sample_time
+        # (runtime/event_interval.py).
+        self._intervals = EventIntervals(self._binding['sample_time'], SENSOR) \
+            if event else None
         self._lockstep = None
         if self._binding['lockstep']:
             self._counted = lockstep_inputs(self, self._binding.values, (topics.SENSOR_INPUT,))[
                 topics.SENSOR_INPUT]
-            self._lockstep = Follower(self, self._binding.values,
-                                      to_ns(self._binding['sample_time']),
+            # Event trigger in lockstep: one instant per input sample, on the instant's own.
+            period = self._counted.stream.period if event else \
+                to_ns(self._binding['sample_time'])
+            self._lockstep = Follower(self, self._binding.values, period,
                                       self._lockstep_ready, self._lockstep_sample,
                                       self._lockstep_restart)
         elif not self._event:
@@ -129,7 +137,14 @@ class SensorNode(Node):
         self._last_input = self.get_clock().now()
         self.received += 1
         if self._event:
+            self._note_interval(self._last_input.nanoseconds)
             self._on_sample()
+
+    def _note_interval(self, t_ns):
+        """Event trigger: note an input sample taken at ``t_ns``; say a mismatch once."""
+        mismatch = self._intervals.add(t_ns)
+        if mismatch:
+            self.get_logger().warning(mismatch)
 
     def _on_input_message(self, msg):
         """Input subscription: in lockstep count every message, then take it as usual."""
@@ -144,10 +159,14 @@ class SensorNode(Node):
         self._counted.restart()
         if self._delivery is not None:
             self._delivery.restart()
+        if self._intervals is not None:
+            self._intervals.restart()
 
     def _lockstep_needed(self, elapsed):
         """Return how many input samples the lockstep instant ``elapsed`` waits for."""
         stream = self._counted.stream
+        if self._intervals is not None:
+            return stream.due(elapsed)      # event: the input sample of the instant
         # The latest made strictly before the instant; at the start, the one made then.
         return max(stream.before(elapsed), min(stream.due(elapsed), 1))
 
@@ -168,6 +187,8 @@ class SensorNode(Node):
         if needed:
             sample = self._counted.values[needed - 1]
             if finite(sample):
+                if self._intervals is not None:
+                    self._note_interval(elapsed)
                 value = self.sensor.sample(float(sample))
         self._publisher.publish(Float64(data=float('nan') if value is None else value))
         if self._delivery is not None:
@@ -216,6 +237,8 @@ class SensorNode(Node):
             problems.append(f'{new_rejected} non-finite input sample(s) ignored')
         if self.sensor.params['fault'] != 'none':
             problems.insert(0, f'sensor fault: {self.fault_description()}')
+        if self._intervals is not None and self._intervals.mismatch:
+            problems.append(self._intervals.message())
         level = WARN if problems else OK
         message = '; '.join(problems) or 'measuring'
 
@@ -234,6 +257,7 @@ class SensorNode(Node):
             k.REJECTED: self.rejected,
             k.FAULT: self.fault_description(),
             k.SUPPRESSED: self.sensor.fault.suppressed,
+            **status_values(self._intervals, k),
         }
         self._status_pub.publish(level, message, values)
 

@@ -88,6 +88,8 @@ class SensorKeys:
     REJECTED = 'rejected'
     FAULT = 'fault'
     SUPPRESSED = 'suppressed'
+    EVENT_INTERVAL = 'event_interval'
+    INTERVAL_MISMATCH = 'interval_mismatch'
 
 
 class ControllerKeys:
@@ -108,6 +110,8 @@ class ControllerKeys:
     SATURATED_COMMANDS = 'saturated_commands'
     REJECTED_MEASUREMENTS = 'rejected_measurements'
     REJECTED_SETPOINTS = 'rejected_setpoints'
+    EVENT_INTERVAL = 'event_interval'
+    INTERVAL_MISMATCH = 'interval_mismatch'
 
 
 class SignalKeys:

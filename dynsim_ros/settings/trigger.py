@@ -21,3 +21,8 @@ def trigger_parameter(action, event):
     return Param('trigger', TRIGGERS[0], f"what starts {action}: 'timer' (every sample_time "
                  f"on the node clock) or 'event' ({event}; sample_time should then be that "
                  'period)', kind='str', choices=TRIGGERS, read_only=True)
+
+
+def event_triggered(values) -> bool:
+    """Return whether a node's parameter values (a scenario block) set ``trigger: event``."""
+    return values.get('trigger', TRIGGERS[0]) == TRIGGERS[1]
