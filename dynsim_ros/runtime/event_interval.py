@@ -92,9 +92,9 @@ class EventIntervals:
         """Return the mismatch in one line, naming both values and the fix ('' without one)."""
         if not self.mismatch:
             return ''
-        what = {'sensor': "the lag and delay assume", 'controller':
+        what = {'sensor': 'the lag and delay assume', 'controller':
                 "the controller's discretisation assumes"}.get(self.role, 'the node assumes')
-        return (f'{PREFIX}inputs come every {self.measured:.6g} s but sample_time is "
+        return (f'{PREFIX}inputs come every {self.measured:.6g} s but sample_time is '
                 f'{self.sample_time:g} s, which {what} (more than {TOLERANCE:.0%} apart): set '
                 f'sample_time to {self.measured:.6g}')
 
