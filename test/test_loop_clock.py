@@ -68,6 +68,37 @@ def test_every_shipped_scenario_in_lockstep_equals_offline_sample(name):
         assert np.max(np.abs(a[signal].v - ref[signal].v)) <= 1e-9, signal
 
 
+#: Event triggers with sample times that match their inputs (aircraft: a frame every 10 ms).
+EVENT_BLOCKS = {
+    'sensor and controller': {'sensor': {'trigger': 'event', 'sample_time': 0.01},
+                              'controller': {'trigger': 'event', 'sample_time': 0.01}},
+    'controller': {'controller': {'trigger': 'event'}},
+}
+
+
+@pytest.mark.parametrize('which', list(EVENT_BLOCKS))
+def test_an_event_triggered_scenario_in_lockstep_equals_offline_sample(which, tmp_path):
+    """In lockstep an event-triggered node acts at each input sample, as offline."""
+    path = tmp_path / 'event.yaml'
+    path.write_text(''.join(
+        f'/**/{role}:\n  ros__parameters:\n' + ''.join(f'    {k}: {v}\n' for k, v in
+                                                      values.items())
+        for role, values in EVENT_BLOCKS[which].items()))
+    scenario = load_scenario('aircraft_pitch', params_files=[str(path)], duration=0.5)
+    trace, health = online.run(scenario, clock='lockstep')
+    assert health.healthy, health.problems
+    a, ref = judged(trace, scenario), judged(offline.run(scenario, transport='sample'),
+                                             scenario)
+    assert 'controller triggered by each measurement' in offline.run(scenario).note
+    for signal in SIGNALS:
+        assert a[signal].t.size == ref[signal].t.size > 20, signal
+        assert np.max(np.abs(a[signal].t - ref[signal].t)) <= 1e-9, signal
+        assert np.max(np.abs(a[signal].v - ref[signal].v)) <= 1e-9, signal
+    # A command at each measurement's instant, on that measurement (no sample of delay).
+    assert np.array_equal(a['command'].t, a['measurement'].t)
+    assert np.ptp(a['command'].v) > 0.05
+
+
 def run_loop(*args, timeout=240):
     """Run the installed ``loop``; return ``(status, output)``."""
     proc = subprocess.run([installed('loop'), *args], capture_output=True, text=True,
