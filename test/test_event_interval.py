@@ -115,7 +115,7 @@ def ros():
 
 
 def feed(node, topic, period, count, timeout=20.0):
-    """Publish ``count`` samples on ``topic`` every ``period`` s to ``node``; return the statuses."""
+    """Publish ``count`` samples on ``topic`` every ``period`` s to ``node``; return statuses."""
     driver = rclpy.create_node('interval_driver')
     executor = SingleThreadedExecutor()
     for n in (node, driver):

@@ -81,8 +81,8 @@ def test_an_event_triggered_scenario_in_lockstep_equals_offline_sample(which, tm
     """In lockstep an event-triggered node acts at each input sample, as offline."""
     path = tmp_path / 'event.yaml'
     path.write_text(''.join(
-        f'/**/{role}:\n  ros__parameters:\n' + ''.join(f'    {k}: {v}\n' for k, v in
-                                                      values.items())
+        f'/**/{role}:\n  ros__parameters:\n'
+        + ''.join(f'    {k}: {v}\n' for k, v in values.items())
         for role, values in EVENT_BLOCKS[which].items()))
     scenario = load_scenario('aircraft_pitch', params_files=[str(path)], duration=0.5)
     trace, health = online.run(scenario, clock='lockstep')

@@ -1,5 +1,5 @@
 """
-The check of an event-triggered node: do its inputs come every ``sample_time``?
+Whether the inputs of an event-triggered node come every ``sample_time``.
 
 With ``trigger: event`` the sensor samples each input sample and the
 controller computes on each measurement, as they arrive; but the sensor's
