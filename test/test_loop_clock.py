@@ -68,11 +68,13 @@ def test_every_shipped_scenario_in_lockstep_equals_offline_sample(name):
         assert np.max(np.abs(a[signal].v - ref[signal].v)) <= 1e-9, signal
 
 
-#: Event triggers with sample times that match their inputs (aircraft: a frame every 10 ms).
+#: Event triggers with sample times that match their inputs (aircraft: a frame every 10 ms),
+#: and with the default ones (0.02 s: a mismatch, reported; the numbers still agree).
 EVENT_BLOCKS = {
-    'sensor and controller': {'sensor': {'trigger': 'event', 'sample_time': 0.01},
-                              'controller': {'trigger': 'event', 'sample_time': 0.01}},
-    'controller': {'controller': {'trigger': 'event'}},
+    'matched': {'sensor': {'trigger': 'event', 'sample_time': 0.01},
+                'controller': {'trigger': 'event', 'sample_time': 0.01}},
+    'default sample times': {'sensor': {'trigger': 'event'},
+                             'controller': {'trigger': 'event'}},
 }
 
 
@@ -86,7 +88,12 @@ def test_an_event_triggered_scenario_in_lockstep_equals_offline_sample(which, tm
         for role, values in EVENT_BLOCKS[which].items()))
     scenario = load_scenario('aircraft_pitch', params_files=[str(path)], duration=0.5)
     trace, health = online.run(scenario, clock='lockstep')
-    assert health.healthy, health.problems
+    if which == 'matched':
+        assert health.healthy, health.problems
+    else:
+        assert [p.split(':')[0] for p in health.problems[:2]] == ['the sensor',
+                                                                   'the controller'], \
+            health.problems
     a, ref = judged(trace, scenario), judged(offline.run(scenario, transport='sample'),
                                              scenario)
     assert 'controller triggered by each measurement' in offline.run(scenario).note
