@@ -94,9 +94,9 @@ class EventIntervals:
             return ''
         what = {'sensor': 'the lag and delay assume', 'controller':
                 "the controller's discretisation assumes"}.get(self.role, 'the node assumes')
-        return (f'{PREFIX}inputs come every {self.measured:.6g} s but sample_time is '
+        return (f'{PREFIX}inputs come every {self.measured:.3g} s but sample_time is '
                 f'{self.sample_time:g} s, which {what} (more than {TOLERANCE:.0%} apart): set '
-                f'sample_time to {self.measured:.6g}')
+                f'sample_time to {self.measured:.3g}')
 
 
 def status_values(intervals, keys) -> dict:
