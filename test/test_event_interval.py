@@ -96,13 +96,15 @@ def test_offline_follows_the_same_rule(tmp_path):
         path.write_text(text)
         return offline.run(load_scenario('aircraft_pitch', params_files=[str(path)]))
     trace = run(EVENT_ONLY, 'only')
-    for role in ('sensor', 'controller'):
-        assert f"WARNING {role}: trigger 'event': inputs come every 0.01 s but sample_time " \
-            'is 0.02 s' in trace.note, trace.note
+    assert [w.split(': ', 1)[0] for w in trace.extra['warnings']] == \
+        ['the sensor', 'the controller'], trace.extra['warnings']
+    for warning in trace.extra['warnings']:
+        assert "trigger 'event': inputs come every 0.01 s but sample_time is 0.02 s" in \
+            warning, warning
     scenario = load_scenario('aircraft_pitch')
     assert not evaluate(scenario, trace).passed        # the detuned loop of the issue
     matched = run(EVENT_MATCHED, 'matched')
-    assert 'WARNING' not in matched.note
+    assert matched.extra['warnings'] == []
     assert evaluate(scenario, matched).passed, evaluate(scenario, matched).verdicts
 
 

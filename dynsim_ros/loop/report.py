@@ -200,6 +200,7 @@ def format_report(scenario, trace, evaluation, health=None, setup=None):
     lines = [
         f'== {scenario.name}: {scenario.description}'.rstrip(': '),
         f'  {trace.note}',
+        *(f'  WARNING {warning}' for warning in trace.extra.get('warnings', ())),
         f'  step: {what} {step.initial:g} -> {_with(f"{step.final:g}", unit)}; judged for '
         f'{scenario.duration:g} s after it',
         '  sample times: plant {:g} s, sensor {:g} s, controller {:g} s'.format(

@@ -161,6 +161,7 @@ def run_record(scenario, trace, evaluation, health=None, **extra):
         'scenario': scenario.name, 'file': scenario.files[0],
         'params_files': list(scenario.files[1:]), 'description': scenario.description,
         'mode': trace.mode, 'note': trace.note,
+        'warnings': list(trace.extra.get('warnings', ())),
         'step': {'kind': step.kind, 'topic': step.topic, 'initial': step.initial,
                  'final': step.final, 'time': evaluation.step_time},
         'duration': scenario.duration, 'signals': signal_names(scenario),
