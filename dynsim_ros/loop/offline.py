@@ -37,7 +37,7 @@ Before the first measurement an event-triggered controller commands its
 failsafe value at its ticks, as its node's timer does.  An event-triggered
 node's interval between inputs is checked against its ``sample_time`` as
 the nodes check it (:mod:`dynsim_ros.runtime.event_interval`); a mismatch is
-a ``WARNING`` in the trace's note.
+one of the trace's ``extra['warnings']`` (a ``WARNING`` line of the report).
 
 The online loop lies between the two, plus message latencies (well under a
 millisecond on one host) and jitter.  Everything starts together at
@@ -310,13 +310,14 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
         'no delay between the nodes, the online best case')) + ''.join(
         f'; {role} triggered by each {what} (no sample of delay before it)'
         for role, what, on in (('sensor', 'plant frame', sensor_event),
-                               ('controller', 'measurement', control_event)) if on) + ''.join(
-        f'; WARNING {role}: {check.message()}' for role, check in intervals.items()
-        if check.mismatch)
+                               ('controller', 'measurement', control_event)) if on)
+    warnings = [f'the {role}: {check.message()}' for role, check in intervals.items()
+                if check.mismatch]
     return Trace(mode='offline', output=Series.of(out), setpoint=Series.of(sp_rec),
                  measurement=Series.of(meas_rec), command=Series.of(cmd_rec),
                  disturbance=Series.of(dist_rec) if signal is not None else None,
-                 note=note, extra={'transport': transport, 'step_time': t_step})
+                 note=note, extra={'transport': transport, 'step_time': t_step,
+                                   'warnings': warnings})
 
 
 def passive_peak(scenario, duration=None):
