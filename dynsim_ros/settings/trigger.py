@@ -19,8 +19,9 @@ def trigger_parameter(action, event):
 
     """
     return Param('trigger', TRIGGERS[0], f"what starts {action}: 'timer' (every sample_time "
-                 f"on the node clock) or 'event' ({event}; sample_time should then be that "
-                 'period)', kind='str', choices=TRIGGERS, read_only=True)
+                 f"on the node clock) or 'event' ({event}; sample_time must then be that "
+                 'period: the node measures it and warns when it is not)', kind='str',
+                 choices=TRIGGERS, read_only=True)
 
 
 def event_triggered(values) -> bool:
