@@ -91,9 +91,8 @@ def test_an_event_triggered_scenario_in_lockstep_equals_offline_sample(which, tm
     if which == 'matched':
         assert health.healthy, health.problems
     else:
-        assert [p.split(':')[0] for p in health.problems[:2]] == ['the sensor',
-                                                                   'the controller'], \
-            health.problems
+        roles = [p.split(':')[0] for p in health.problems[:2]]
+        assert roles == ['the sensor', 'the controller'], health.problems
     a, ref = judged(trace, scenario), judged(offline.run(scenario, transport='sample'),
                                              scenario)
     assert 'controller triggered by each measurement' in offline.run(scenario).note
