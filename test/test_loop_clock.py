@@ -68,10 +68,12 @@ def test_every_shipped_scenario_in_lockstep_equals_offline_sample(name):
         assert np.max(np.abs(a[signal].v - ref[signal].v)) <= 1e-9, signal
 
 
-#: Event triggers with sample times that match their inputs (aircraft: a frame every 10 ms),
-#: and with the default ones (0.02 s: a mismatch, reported; the numbers still agree).
+#: Event triggers with sample times that match their inputs (aircraft: a frame every 10 ms;
+#: with dropouts, at which the controller does not compute), and with the default ones
+#: (0.02 s: a mismatch, reported; the numbers still agree).
 EVENT_BLOCKS = {
-    'matched': {'sensor': {'trigger': 'event', 'sample_time': 0.01},
+    'matched': {'sensor': {'trigger': 'event', 'sample_time': 0.01,
+                           'dropout_probability': 0.1},
                 'controller': {'trigger': 'event', 'sample_time': 0.01}},
     'default sample times': {'sensor': {'trigger': 'event'},
                              'controller': {'trigger': 'event'}},
@@ -100,8 +102,11 @@ def test_an_event_triggered_scenario_in_lockstep_equals_offline_sample(which, tm
         assert a[signal].t.size == ref[signal].t.size > 20, signal
         assert np.max(np.abs(a[signal].t - ref[signal].t)) <= 1e-9, signal
         assert np.max(np.abs(a[signal].v - ref[signal].v)) <= 1e-9, signal
-    # A command at each measurement's instant, on that measurement (no sample of delay).
+    # A command at each measurement's instant, on that measurement (no sample of delay);
+    # none at a dropped one.
     assert np.array_equal(a['command'].t, a['measurement'].t)
+    if which == 'matched':
+        assert a['measurement'].t.size < 0.95 * a['output'].t.size
     assert np.ptp(a['command'].v) > 0.05
 
 
