@@ -113,13 +113,11 @@ def copied_pid(tmp_path):
 
 @pytest.mark.ros
 @pytest.mark.slow
-@pytest.mark.parametrize('form', ['list', 'string'])
-def test_both_forms_start_the_users_controller(form, tmp_path):
-    """A list with an argument holding a space and a quote, or a quoted command line."""
+def test_a_list_starts_the_users_controller(tmp_path):
+    """A list whose script path holds a space and a quote (a string: test_loop_clock.py)."""
     path = copied_pid(tmp_path)
-    command = [sys.executable, path] if form == 'list' else \
-        f'{shlex.quote(sys.executable)} "{path}"'
-    result = run_loop('aircraft_pitch', controller_command=command, duration=1.0)
+    result = run_loop('aircraft_pitch', controller_command=[sys.executable, path],
+                      duration=1.0)
     assert 'external controller: /aircraft_pitch/user_pid' in result.output, result.output
     assert result.healthy, result.summary()
     assert result.trace['command'].size > 20
