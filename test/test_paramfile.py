@@ -174,6 +174,10 @@ def test_parameters_not_a_mapping(tmp_path):
     ('label=a=b', ('label', 'a=b')),
     ('gains.kp=-.5', ('gains.kp', -0.5)),
     (' area = 3.0', ('area', 3.0)),
+    # As rcl reads ``-p NAME:=VALUE``: ``~`` and ``null`` are strings, ``y`` a bool.
+    ('label=~', ('label', '~')),
+    ('label=null', ('label', 'null')),
+    ('allow_unstable=y', ('allow_unstable', True)),
 ])
 def test_parse_set(text, expected):
     """``NAME=VALUE`` gives the name and the value read as YAML."""
@@ -181,7 +185,7 @@ def test_parse_set(text, expected):
 
 
 @pytest.mark.parametrize('text', ['area', '=2', 'bad name=1', '1x=2', 'a=', 'a=[1,',
-                                  'a={b: 1}', 'a=~'])
+                                  'a={b: 1}', "a=''x", 'a= '])
 def test_parse_set_rejects(text):
     """A malformed override is a one-line ValueError quoting it."""
     with pytest.raises(ValueError) as err:

@@ -17,15 +17,22 @@ wildcards: ``*`` matches within one name token, ``**`` any number of tokens
 (``/**`` is every node).  A mapping inside ``ros__parameters`` stands for
 dotted names (``a: {b: 1}`` is ``a.b = 1``).
 
-Scalars follow YAML 1.1 as ROS reads it, except that every number spelled
-like one is a number (PyYAML alone reads ``1e-3`` as a string).  YAML tags
-are ignored as rcl ignores them, but for ``!!str``: launch_ros writes lists
-as ``!!python/tuple [...]``, read here as the plain list.
+Scalars are typed as rcl types them, not as YAML 1.1 would: a quoted
+scalar is a string; an unquoted one is a bool when spelled ``true``/``yes``/
+``on``/``y`` (or ``false``/``no``/``off``/``n``, in lower, Capitalised or
+UPPER case), else an integer when C's ``strtol`` (base 0: ``0x1F``, ``010``
+octal) reads it whole within 64 bits, else a float when ``strtod`` does
+(``1e-3``, ``1.``, ``inf``, ``nan``, ``.inf``, ``0x1p3``), else a string
+(``null``, ``~``, ``1_000``, ``2001-12-14``, ``1:30``, ``1e400``).  An empty
+unquoted value is None.  YAML tags are ignored as rcl ignores them, but for
+``!!str``: launch_ros writes lists as ``!!python/tuple [...]``, read here
+as the plain list.  Mapping keys are names (strings).
 
 Every problem with a file is a :class:`ParamFileError` whose one-line
 message names the file, the line when known, and what is expected.
 """
 
+import math
 import re
 
 import yaml
@@ -34,12 +41,6 @@ import yaml
 EXPECTED = 'expected a ROS 2 parameters file: NODE_NAME: {ros__parameters: {NAME: VALUE, ...}}'
 
 _NAME = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$')
-_FLOAT = re.compile(r"""^(?:
-    [-+]?[0-9][0-9_]*\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-  | [-+]?[0-9][0-9_]*[eE][-+]?[0-9]+
-  | [-+]?\.[0-9][0-9_]*(?:[eE][-+]?[0-9]+)?
-  | [-+]?\.(?:inf|Inf|INF)
-  | \.(?:nan|NaN|NAN))$""", re.X)
 
 
 class ParamFileError(ValueError):
@@ -47,26 +48,96 @@ class ParamFileError(ValueError):
 
 
 _STR_TAG = 'tag:yaml.org,2002:str'
+_NULL_TAG = 'tag:yaml.org,2002:null'
+#: Tag of an unquoted scalar, typed by :func:`rcl_scalar`.
+_RCL_TAG = 'tag:dynsim_ros,2026:rcl-scalar'
+
+_TRUE = frozenset('Y y yes Yes YES true True TRUE on On ON'.split())
+_FALSE = frozenset('N n no No NO false False FALSE off Off OFF'.split())
+# What C's strtol (base 0) and strtod read whole, after leading white space.
+_STRTOL = re.compile(r'\s*([-+]?)(?:0[xX]([0-9a-fA-F]+)|(0[0-7]*)|([1-9][0-9]*))')
+_STRTOD = re.compile(r"""\s*[-+]?(?:
+    (?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?
+  | 0[xX](?:[0-9a-fA-F]+\.?[0-9a-fA-F]*|\.[0-9a-fA-F]+)(?:[pP][-+]?[0-9]+)?
+  | [iI][nN][fF](?:[iI][nN][iI][tT][yY])?
+  | [nN][aA][nN](?:\([0-9A-Za-z_]*\))?)""", re.X)
+_YAML_SPECIALS = {f'{sign}.{word}': float(f'{sign}{word[:3]}')
+                  for sign in ('', '+', '-') for word in ('inf', 'Inf', 'INF')}
+_YAML_SPECIALS.update({f'.{word}': float('nan') for word in ('nan', 'NaN', 'NAN')})
+_INT64 = 2 ** 63
+
+
+def _strtod(text):
+    """Return the float C's strtod reads from all of ``text``, or None (also on ERANGE)."""
+    if not _STRTOD.fullmatch(text):
+        return None
+    body = text.strip()
+    sign = -1.0 if body.startswith('-') else 1.0
+    digits = body.lstrip('+-')
+    if digits[:2] in ('0x', '0X'):
+        hex_digits = digits[2:]
+        value = float.fromhex(hex_digits if 'p' in hex_digits.lower() else hex_digits + 'p0')
+    elif digits[:3].lower() == 'nan':
+        return float('nan')
+    else:
+        value = float(digits)
+    if math.isinf(value) and not digits[:1].isalpha():
+        return None                                     # overflow: ERANGE
+    if value == 0.0 and any(c in '123456789' for c in digits.lower().split('e')[0]):
+        return None                                     # underflow to zero: ERANGE
+    return sign * value
+
+
+def rcl_scalar(text: str):
+    """
+    Return an unquoted scalar's value as rcl's parameter parser types it.
+
+    ``True``/``False`` for its bool spellings, an ``int`` for what ``strtol``
+    (base 0) reads whole in 64 bits, a ``float`` for what ``strtod`` reads
+    whole (and YAML's ``.inf``/``.nan`` spellings), else ``text`` itself.
+    """
+    if text in _TRUE or text in _FALSE:
+        return text in _TRUE
+    match = _STRTOL.fullmatch(text)
+    if match:
+        sign, hexa, octal, decimal = match.groups()
+        value = int(hexa, 16) if hexa else int(octal, 8) if octal else int(decimal)
+        value = -value if sign == '-' else value
+        if -_INT64 <= value < _INT64:
+            return value
+    if text in _YAML_SPECIALS:
+        return _YAML_SPECIALS[text]
+    value = _strtod(text)
+    return text if value is None else value
 
 
 class _Loader(yaml.SafeLoader):
-    """Safe YAML loader that reads numbers as rcl does and ignores tags as rcl does."""
+    """Safe YAML loader that types scalars and ignores tags as rcl does."""
+
+    def compose_scalar_node(self, anchor):
+        """Compose a scalar: quoted or ``!!str`` is a string, else typed as rcl types it."""
+        explicit_str = self.peek_event().tag == _STR_TAG
+        node = super().compose_scalar_node(anchor)
+        if explicit_str or node.style in ("'", '"'):
+            node.tag = _STR_TAG
+        else:
+            node.tag = _NULL_TAG if node.value == '' else _RCL_TAG
+        return node
 
     def compose_node(self, parent, index):
-        """Compose a node, replacing an explicit tag (but ``!!str``) by the implicit one."""
+        """Compose a node, tags of sequences and mappings ignored; keys are strings."""
         node = super().compose_node(parent, index)
-        if isinstance(node, yaml.ScalarNode):
-            if node.tag != _STR_TAG:
-                plain = node.style is None
-                node.tag = self.resolve(yaml.ScalarNode, node.value, (plain, not plain))
-        elif isinstance(node, yaml.SequenceNode):
+        if isinstance(node, yaml.SequenceNode):
             node.tag = self.DEFAULT_SEQUENCE_TAG
         elif isinstance(node, yaml.MappingNode):
             node.tag = self.DEFAULT_MAPPING_TAG
+            for key, _ in node.value:
+                if isinstance(key, yaml.ScalarNode) and key.tag == _RCL_TAG:
+                    key.tag = _STR_TAG
         return node
 
 
-_Loader.add_implicit_resolver('tag:yaml.org,2002:float', _FLOAT, list('-+0123456789.'))
+_Loader.add_constructor(_RCL_TAG, lambda loader, node: rcl_scalar(node.value))
 
 
 def _one_line(text):
