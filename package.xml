@@ -21,12 +21,21 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <!-- Plots (loop/simulate/report plot FILE); without it only plotting is refused. -->
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- Also used, with no rosdep key (pip, see doc/install.md): mcap (loop record,
+       record, report) and fmpy (fmu_plant); without them only those features are
+       refused, with one line saying how to install the library. -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>launch_testing</test_depend>
+  <test_depend>ros2launch</test_depend>
+  <test_depend>ros2param</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -179,7 +179,7 @@ def test_hand_written_spellings_read_as_rcl_reads_them(tmp_path):
 
 #: Files rcl refuses, and a word of the one line our node prints for each.
 REFUSED = [
-    ('mixed', "/**:\n  ros__parameters:\n    failsafe_inputs: !!python/tuple\n"
+    ('mixed', '/**:\n  ros__parameters:\n    failsafe_inputs: !!python/tuple\n'
               "    - 'yes'\n    - 1e-3\n", 'Sequence should be of same type'),
     ('wildcard_in_name', '/**/tank*:\n  ros__parameters:\n    area: 1.0\n',
      'node name must not contain'),
@@ -190,7 +190,7 @@ REFUSED = [
 
 @pytest.mark.ros
 def test_files_rcl_refuses_keep_our_one_line_error(tmp_path):
-    """rcl refuses them in rclpy.init; our plant says so in one line naming the file, exit 2."""
+    """Files rcl refuses in rclpy.init: our plant says so in one line naming the file, exit 2."""
     cases = []
     for name, text, _ in REFUSED:
         path = tmp_path / f'{name}.yaml'

@@ -61,6 +61,7 @@ from dynsim_ros.loop.evaluation import evaluate, EvaluationError
 from dynsim_ros.loop.report import format_report, format_summary
 from dynsim_ros.loop.scenario import (
     FAULT_SCENARIO_NAMES, is_scenario_file, load, scenario_name, SCENARIO_NAMES, ScenarioError)
+from dynsim_ros.optional import MissingLibrary, require
 from dynsim_ros.settings.clock import RTF_MAX, RTF_MIN
 from dynsim_ros.settings.params import ParameterError
 
@@ -185,11 +186,13 @@ def _run_one(name, args, several=False):
         else:
             from dynsim_ros.loop import online
             from dynsim_ros.loop.processes import OnlineError
-            from dynsim_ros.recording.bag import BagError, BagWriter
-            try:
-                writer = BagWriter(record) if record else None
-            except BagError as err:
-                return _fail(name, CONFIG_ERROR, f'--record: {err}')
+            writer = None
+            if record:
+                from dynsim_ros.recording.bag import BagError, BagWriter
+                try:
+                    writer = BagWriter(record)
+                except BagError as err:
+                    return _fail(name, CONFIG_ERROR, f'--record: {err}')
             try:
                 trace, health = online.run(
                     scenario, log=lambda text: print(f'[{label}] {text}', flush=True),
@@ -262,6 +265,13 @@ def main(argv=None):
     _writable(args.json, '--json', p)
     if args.record and args.offline:
         p.error('--record records an online run over ROS 2 topics; drop --offline')
+    try:
+        if args.plot:
+            require('matplotlib', 'loop --plot')
+        if args.record:
+            require('mcap', 'loop --record')
+    except MissingLibrary as err:
+        p.error(str(err))
     if args.plot:
         from dynsim_ros.loop.plots import plot_format, PlotError
         try:

@@ -14,7 +14,7 @@ import sys
 import threading
 
 from dynsim_ros.cli.common import OneLineParser
-from dynsim_ros.recording.bag import BagError, BagWriter
+from dynsim_ros.optional import MissingLibrary, require
 from dynsim_ros.recording.runinfo import software
 
 PROG = 'record'
@@ -64,6 +64,11 @@ def main(argv=None):
         error = _check_name('TOPIC', topic)
         if error:
             p.error(error)
+    try:
+        require('mcap', PROG)
+    except MissingLibrary as err:
+        p.error(str(err))
+    from dynsim_ros.recording.bag import BagError, BagWriter
     try:
         writer = BagWriter(args.output)
     except BagError as err:

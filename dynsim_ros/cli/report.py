@@ -18,6 +18,7 @@ from dynsim_ros.cli.loop import CONFIG_ERROR, OK, plot, SPEC_FAILED, UNHEALTHY
 from dynsim_ros.loop import offline
 from dynsim_ros.loop.evaluation import evaluate, EvaluationError
 from dynsim_ros.loop.report import format_report
+from dynsim_ros.optional import MissingLibrary, require
 from dynsim_ros.settings.params import ParameterError
 
 PROG = 'report'
@@ -56,6 +57,12 @@ def main(argv=None):
         p.error(f'--duration {args.duration!r}: a number of seconds > 0')
     if args.params_file and not args.scenario:
         p.error('--params-file needs --scenario (a recorded run brings its own files)')
+    try:
+        require('mcap', 'report (reading a bag)')
+        if args.plot:
+            require('matplotlib', 'report --plot')
+    except MissingLibrary as err:
+        p.error(str(err))
     from dynsim_ros.loop.plots import plot_format, PlotError
     if args.plot:
         try:

@@ -30,6 +30,7 @@ from dynsim_ros.loop.plots import plot_format, plot_open_loop
 from dynsim_ros.numerics.open_loop import frame_count, input_function, run, whole_frames
 from dynsim_ros.numerics.policies import POLICY_NAMES
 from dynsim_ros.numerics.signals import FORMS, Signal
+from dynsim_ros.optional import require
 from dynsim_ros.settings import plant as plant_settings
 from dynsim_ros.settings.paramfile import load_parameters, parse_set
 from dynsim_ros.settings.params import Param
@@ -278,6 +279,7 @@ def main(argv=None):
     try:
         if args.plot:
             plot_format(args.plot)
+            require('matplotlib', 'simulate --plot')
         job = prepare(args)
         for warning in job['warnings']:
             print(f'{PROG}: warning: {one_line(warning)}', file=sys.stderr)

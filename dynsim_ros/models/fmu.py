@@ -26,6 +26,7 @@ import weakref
 import zipfile
 
 from dynsim_ros.models.base import Model
+from dynsim_ros.optional import require
 from dynsim_ros.settings.params import Param, ParameterError
 import numpy as np
 
@@ -257,6 +258,7 @@ def _read(path):
         raise _bad(path, 'the path of an FMU file (.fmu)')
     if not os.path.isfile(path):
         raise _bad(path, 'the path of an FMU file (.fmu); there is no such file')
+    require('fmpy', 'an FMU plant (fmu_plant, plant: fmu)')
     from fmpy import read_model_description
     try:
         return read_model_description(path)
