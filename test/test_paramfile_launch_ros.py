@@ -79,6 +79,16 @@ def ours(texts, node, tmp_path):
     return {name: ros_view(value) for name, value in values.items()}
 
 
+def write_launch(path, nodes):
+    """Write a Python launch file of one ``launch_ros.actions.Node(...)`` per entry; return it."""
+    body = ''.join(f"        Node({node}, output='screen'),\n" for node in nodes)
+    path.write_text('from launch import LaunchDescription\n'
+                    'from launch_ros.actions import Node\n\n\n'
+                    'def generate_launch_description():\n'
+                    f'    return LaunchDescription([\n{body}    ])\n')
+    return path
+
+
 def probes(output):
     """Return every JSON report ``param_probe.py`` printed in ``output``."""
     return [json.loads(line.split('PROBE ', 1)[1]) for line in output.splitlines()
@@ -98,18 +108,10 @@ def assert_same(report, tmp_path):
 @pytest.mark.ros_tools('ros2', 'launch_ros')
 def test_files_launch_ros_writes_read_as_rcl_reads_them(tmp_path):
     """Dict parameters of every type, by ros2 launch: our values are rcl's, type for type."""
-    launch_file = tmp_path / 'probe.launch.py'
-    launch_file.write_text(
-        'from launch import LaunchDescription\n'
-        'from launch_ros.actions import Node\n\n'
-        f'PARAMS = {PARAMS!r}\n\n\n'
-        'def generate_launch_description():\n'
-        '    return LaunchDescription([\n'
-        f'        Node(executable={sys.executable!r}, arguments=[{str(PROBE)!r}],\n'
-        "             name='probe', namespace='ns', parameters=[PARAMS], output='screen'),\n"
-        f'        Node(executable={sys.executable!r}, arguments=[{str(PROBE)!r}],\n'
-        "             parameters=[PARAMS, {'count': 4}], output='screen'),\n"
-        '    ])\n')
+    probe = f'executable={sys.executable!r}, arguments=[{str(PROBE)!r}]'
+    launch_file = write_launch(tmp_path / 'probe.launch.py', [
+        f"{probe}, name='probe', namespace='ns', parameters=[{PARAMS!r}]",
+        f"{probe}, parameters=[{PARAMS!r}, {{'count': 4}}]"])
     proc = subprocess.run(['ros2', 'launch', str(launch_file)], capture_output=True, text=True,
                           timeout=120)
     out = proc.stdout + proc.stderr
@@ -222,15 +224,9 @@ def test_files_rcl_refuses_keep_our_one_line_error(tmp_path):
 @pytest.mark.ros_tools('ros2', 'launch_ros')
 def test_user_launch_file_with_a_list_parameter_starts_the_plant(tmp_path):
     """The issue's launch file: tank_plant with failsafe_inputs [0.0002] runs; Ctrl-C ends it."""
-    launch_file = tmp_path / 'user.launch.py'
-    launch_file.write_text(
-        'from launch import LaunchDescription\n'
-        'from launch_ros.actions import Node\n\n\n'
-        'def generate_launch_description():\n'
-        '    return LaunchDescription([\n'
-        "        Node(package='dynsim_ros', executable='tank_plant',\n"
-        "             parameters=[{'failsafe_inputs': [0.0002]}], output='screen'),\n"
-        '    ])\n')
+    launch_file = write_launch(tmp_path / 'user.launch.py', [
+        "package='dynsim_ros', executable='tank_plant', "
+        "parameters=[{'failsafe_inputs': [0.0002]}]"])
     log = open(tmp_path / 'launch.log', 'w+')
     launch = subprocess.Popen(['ros2', 'launch', str(launch_file)], stdout=log,
                               stderr=subprocess.STDOUT, text=True)
