@@ -50,7 +50,7 @@ NAMESPACE = SCENARIO.namespace
 SPAN = SCENARIO.step.time + SCENARIO.duration + 1.0
 #: Wall-time limits [s]: for the graph to connect, and for SPAN to run (lockstep with an
 #: external controller runs at about 2 x real time, slower on a loaded machine).
-CONNECT_TIMEOUT = 60.0
+CONNECT_TIMEOUT = 120.0
 RUN_TIMEOUT = 240.0
 
 
@@ -145,7 +145,7 @@ class TestPitchResponse(unittest.TestCase):
         self.spin_until(lambda: time.monotonic() > settle, 2 * EXTERNAL_SETTLE_TIME, 'settle')
         self.assertEqual(self.pitch, [], 'the plant ran before the clock was unpaused')
         future = self.pause.call_async(SetBool.Request(data=False))
-        self.spin_until(future.done, 30.0, '/clock/pause')
+        self.spin_until(future.done, CONNECT_TIMEOUT, '/clock/pause')
         self.assertTrue(future.result().success)
         self.spin_until(lambda: self.pitch and self.pitch[-1][0] >= SPAN, RUN_TIMEOUT,
                         f'{SPAN:g} s of simulated time')
