@@ -43,7 +43,9 @@ class ClockPlan:
     controller : str
         One of :data:`CONTROLLERS`.
     clock_params : dict
-        Parameters of the clock node (empty for ``wall``).
+        Parameters of the clock node (empty for ``wall``): with the plants of
+        the run (:func:`plants`) and the scenario's name, the entities of its
+        standard simulation services.
     node_params : dict
         Extra parameters of each of our node roles.
     streams : dict
@@ -98,6 +100,12 @@ def _spec(topic, period, offset=0):
     return f'{topic}:{_seconds(period)}' + (f':{_seconds(offset)}' if offset else '')
 
 
+def plants(scenario):
+    """Return the clock's ``plants`` of a scenario: ``NODE:MODEL`` of its plant node."""
+    return tuple(f'{scenario.fqn(launch.name)}:{scenario.plant}' for launch in scenario.nodes()
+                 if launch.role == 'plant')
+
+
 def plan(scenario, clock='wall', real_time_factor=1.0, controller='builtin',
          lockstep_timeout=2.0):
     """
@@ -144,7 +152,8 @@ def plan(scenario, clock='wall', real_time_factor=1.0, controller='builtin',
         values['use_sim_time'] = True
     result.node_params = roles
     result.clock_params = {'step_size': scenario.step_size, 'start_paused': True,
-                           'real_time_factor': float(real_time_factor)}
+                           'real_time_factor': float(real_time_factor),
+                           'plants': plants(scenario), 'scenario': scenario.name}
     if clock == 'paced':
         result.clock_params['mode'] = 'paced'
         return result

@@ -4,7 +4,9 @@ The ``clock`` node: simulated time on ``/clock``, paced or in lockstep.
 Parameters: :data:`dynsim_ros.settings.clock.CLOCK_PARAMETERS`; the
 arithmetic is :mod:`dynsim_ros.runtime.clock`; the user manual is
 ``doc/clock.md``.  The node's own timers run on the steady clock, so it
-refuses ``use_sim_time``.
+refuses ``use_sim_time``.  Pausing, stepping and resetting are methods of
+:class:`ClockNode` that ``~/pause`` and ``~/step`` and the standard
+simulation services (:mod:`dynsim_ros.nodes.simulation_api`) share.
 """
 
 import time
@@ -13,10 +15,16 @@ from dynsim_ros.nodes.common import (
     ParameterBinding, refuse_unknown_overrides, run_node, StartupError)
 from dynsim_ros.nodes.diagnostics import StatusPublisher
 from dynsim_ros.nodes.lockstep import DurableSubscription, LOCKSTEP_QOS
-from dynsim_ros.runtime.clock import Lockstep, NS, Pacer, parse_streams, to_ns
+from dynsim_ros.nodes.service_calls import RESEND_PERIOD
+from dynsim_ros.nodes.simulation_api import MISSING, SimulationApi
+from dynsim_ros.runtime import topics
+from dynsim_ros.runtime.clock import (
+    check_plants, Lockstep, NS, Pacer, parse_plants, parse_streams, state_of, StepRequest,
+    Steps, to_ns)
 from dynsim_ros.runtime.diagnostics import CLOCK, ClockKeys, input_key, OK, WARN
 from dynsim_ros.settings.clock import CLOCK_PARAMETERS
 from dynsim_ros.settings.params import ParameterError
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
@@ -32,6 +40,9 @@ POLL_PERIOD = 0.01
 
 #: Most ticks one lockstep check publishes (ticks that owe nothing go out at once).
 LOCKSTEP_BURST = 1000
+
+#: Longest wait of a reset for the participants to catch up and the plants to answer [s].
+RESET_TIMEOUT = 10.0
 
 
 def _message_type(name):
@@ -76,12 +87,13 @@ class ClockNode(Node):
         self._lockstep = values['mode'] == 'lockstep'
         self._lead = values['lockstep_lead']
         streams = parse_streams(values['participants'])
+        self.plants = parse_plants(values['plants'], values['scenario'])
         self._book = Lockstep(streams, self._step)
         self._pacer = Pacer(self._step, values['real_time_factor'])
         self.next_tick = 0
         self.paused = values['start_paused']
-        self._budget = 0
-        self._step_futures = []
+        self._steps = Steps()
+        self._resetting = False
         self._late = 0
         self._waiting_since = None
         self._subs = {}
@@ -91,8 +103,15 @@ class ClockNode(Node):
         # gets the first ticks (rclpy's own best-effort one is compatible).
         self._pub = self.create_publisher(Clock, '/clock', LOCKSTEP_QOS)
         self._status_pub = StatusPublisher(self, CLOCK)
+        # Callbacks that wait (for ticks, for the plants' answers) are coroutines in a
+        # reentrant group: while one waits, the ticks' own callbacks (the default,
+        # mutually exclusive group) keep running on the single-threaded executor.
+        self.waiting_group = ReentrantCallbackGroup()
         self.create_service(SetBool, '~/pause', self._on_pause)
-        self.create_service(Trigger, '~/step', self._on_step)
+        self.create_service(Trigger, '~/step', self._on_step, callback_group=self.waiting_group)
+        self._resets = {plant.name: self.create_client(
+            Trigger, plant.resolve(topics.RESET), callback_group=self.waiting_group)
+            for plant in self.plants}
         steady = RclClock(clock_type=ClockType.STEADY_TIME)
         if self._lockstep:
             self._timer = self.create_timer(POLL_PERIOD, self._poll, clock=steady)
@@ -107,13 +126,24 @@ class ClockNode(Node):
         self.get_logger().info(
             f"clock: step {values['step_size']:g} s from {values['start_time']:g} s, {what}"
             + (', paused' if self.paused else ''))
+        if MISSING is None:
+            self._api = SimulationApi(self)
+        else:
+            self._api = None
+            self.get_logger().info(
+                f'the standard simulation services (~/step_simulation, ~/simulate_steps, '
+                f'~/get_simulation_state ...) are off: simulation_interfaces cannot be '
+                f'imported ({MISSING}); install ros-jazzy-simulation-interfaces for them')
 
     # ------------------------------------------------------------- parameters
 
     @staticmethod
     def _check(values):
-        """Refuse participants that are not streams."""
-        parse_streams(values['participants'])
+        """Refuse participants that are not streams, plants that are not steps' plants."""
+        streams = parse_streams(values['participants'])
+        plants = parse_plants(values['plants'], values['scenario'])
+        if values['mode'] == 'lockstep':
+            check_plants(plants, streams, topics.STATE)
 
     def _on_change(self, changed):
         """Apply a new real-time factor from the next tick on."""
@@ -137,12 +167,18 @@ class ClockNode(Node):
         msg.clock = Time(nanoseconds=self.time_of(self.next_tick)).to_msg()
         self._pub.publish(msg)
         self.next_tick += 1
-        if self._budget > 0:
-            self._budget -= 1
-            if self._budget == 0:
-                futures, self._step_futures = self._step_futures, []
-                for future in futures:
-                    future.set_result(True)
+        self._steps.published(self.next_tick - 1)
+        self._settle()
+
+    def _complete(self, tick):
+        """Return whether tick ``tick`` is complete: out, and in lockstep answered in full."""
+        return tick < self.next_tick and not (self._lockstep and self._book.owed(tick))
+
+    def _settle(self):
+        """Answer the steps (and waits) whose last tick is complete."""
+        for request in self._steps.settle(self._complete):
+            if not request.future.done():
+                request.future.set_result(request)
 
     def _repeat(self):
         """Publish the last tick again (same time: no node sees a new instant)."""
@@ -152,7 +188,7 @@ class ClockNode(Node):
 
     def _may_publish(self):
         """Return whether a tick may go out now (running, or a step in progress)."""
-        return not self.paused or self._budget > 0
+        return not self._resetting and (not self.paused or self._steps.wanted > 0)
 
     def _pace(self):
         """Paced timer: publish every tick whose wall deadline has come."""
@@ -165,7 +201,8 @@ class ClockNode(Node):
         burst = 0
         while self._may_publish() and self._pacer.deadline(self.next_tick) <= now + slack:
             if burst == MAX_CATCH_UP:
-                self._late += 1
+                if not self.paused:     # a long step goes on at the next wake-up
+                    self._late += 1
                 self._pacer.start(self.next_tick, now)
                 break
             self._publish()
@@ -227,6 +264,7 @@ class ClockNode(Node):
         self._book.received(topic)
         if owed and not self._owed():
             self._book.note_wait([topic])
+        self._settle()
         self._advance()
 
     def _advance(self):
@@ -241,42 +279,201 @@ class ClockNode(Node):
             self._publish()
             self._waiting_since = None
 
-    # --------------------------------------------------------------- services
+    # ------------------------------------------------ pause, step, reset (one home)
 
-    def _on_pause(self, request, response):
-        """Pause (true) or resume (false) the ticks."""
+    @property
+    def state(self):
+        """Return the simulation state: ``stopped``, ``playing`` or ``paused``."""
+        return state_of(self.paused, self.next_tick)
+
+    def next_time(self):
+        """Return the simulated time of the next tick [s]."""
+        return self.time_of(self.next_tick) / NS
+
+    def set_paused(self, paused):
+        """Pause (True) or resume (False) the ticks; return what happened (text)."""
         was = self.paused
-        self.paused = bool(request.data)
+        self.paused = bool(paused)
         if not self.paused:
             self._pacer.anchor = None
-        response.success = True
-        response.message = (('already ' if was == self.paused else '')
-                            + ('paused' if self.paused else 'running')
-                            + f' at {self.time_of(self.next_tick) / NS:.9g} s (next tick)')
-        self.get_logger().info(response.message)
-        if self._lockstep:
-            self._advance()
-        return response
+        message = (('already ' if was == self.paused else '')
+                   + ('paused' if self.paused else 'running')
+                   + f' at {self.next_time():.9g} s (next tick)')
+        self.get_logger().info(message)
+        self._go_on()
+        return message
 
-    async def _on_step(self, request, response):
-        """While paused, publish ``step_frames`` ticks; answer once they are out."""
-        if not self.paused:
-            response.success = False
-            response.message = 'not paused: call ~/pause with true first'
-            return response
-        frames = self._params['step_frames']
-        future = Future()
-        self._step_futures.append(future)
-        self._budget += frames
-        first = self.next_tick
+    def _go_on(self):
+        """Publish what may go out now (after a change of pause or steps)."""
         if self._lockstep:
             self._advance()
         else:
             self._pace()
-        await future
+
+    def not_steppable(self):
+        """Return why a step is refused now (text), or None while paused."""
+        if not self.paused:
+            return 'not paused: pause first (~/pause true, or ~/set_simulation_state PAUSED)'
+        return None
+
+    def step(self, count, on_tick=None):
+        """
+        Queue a step of ``count`` ticks; return its :class:`StepRequest`.
+
+        Its ``future`` completes once the last of its ticks is out and, in
+        lockstep, every participant has published what is due by it (each tick
+        waits for the participants as usual).  ``on_tick(request)`` is called
+        after each of its ticks.  Steps queued together run one after another.
+        """
+        request = StepRequest(count, on_tick)
+        request.future = Future()
+        self._steps.add(request)
+        if request.finished:
+            request.future.set_result(request)
+        self._go_on()
+        return request
+
+    def cancel_step(self, request):
+        """Stop a step: no more ticks for it; its future completes. Return whether it ran."""
+        if request is None or not self._steps.cancel(request):
+            return False
+        if not request.future.done():
+            request.future.set_result(request)
+        return True
+
+    def describe(self, request):
+        """Return what a finished step did (text)."""
+        if request.done == 0:
+            return 'stepped 0 ticks'
+        last = request.first + request.done - 1
+        return (f'stepped {request.done} tick(s): {self.time_of(request.first) / NS:.9g} s to '
+                f'{self.time_of(last) / NS:.9g} s'
+                + (f' (cancelled, {request.remaining} not stepped)' if request.cancelled else ''))
+
+    async def reset(self, time_too=True, plants=True, paused=None):
+        """
+        Reset the plants and/or the time; return ``(outcome, message)``.
+
+        The clock holds its ticks while it resets: in lockstep it first waits
+        until the participants have published everything due by the last tick
+        (so nothing of before is still on its way), then calls every plant's
+        ``reset`` service (``plants``) and goes back to ``start_time``
+        (``time_too``); then it is paused or running as before (``paused``:
+        as given).  ``outcome`` is ``ok``, ``busy`` (a step is in progress or
+        another reset) or ``failed`` (the message says which plant or
+        participant did not answer within :data:`RESET_TIMEOUT`).
+        """
+        if self._steps.active or self._resetting:
+            return 'busy', ('a step is in progress: wait for it (or cancel the '
+                            'SimulateSteps goal) before a reset')
+        was = self.paused
+        after = was if paused is None else bool(paused)
+        self._resetting = True
+        try:
+            problem = None
+            if self._lockstep and self.next_tick:
+                wait = self._steps.wait(self.next_tick - 1)
+                wait.future = Future()
+                self._settle()
+                if not await self._within([wait.future], RESET_TIMEOUT):
+                    self._steps.cancel(wait)
+                    owed = self._book.owed(self.next_tick - 1)
+                    problem = (f'the participants did not catch up within {RESET_TIMEOUT:g} s: '
+                               + ', '.join(f'{t} ({n} message(s) due)' for t, n in owed.items()))
+            if problem is None and plants:
+                problem = await self._reset_plants()
+            if problem is not None:
+                after = was
+                return 'failed', problem + '; the time was not reset'
+            if time_too:
+                self.next_tick = 0
+                self._book.restart()
+                self._pacer.anchor = None
+                self._waiting_since = None
+            what = ' and '.join((['the plants (' + ', '.join(self._resets) + ')']
+                                 if plants and self._resets else [])
+                                + (['the time'] if time_too else [])) or 'nothing'
+            message = f'reset {what}; next tick at {self.next_time():.9g} s'
+            self.get_logger().info(message)
+            return 'ok', message
+        finally:
+            self._resetting = False
+            self.paused = after
+            if not after:
+                self._pacer.anchor = None
+            self._go_on()
+
+    async def _reset_plants(self):
+        """Call every plant's ``reset`` (again while unanswered); return a problem or None."""
+        answers = {}
+        deadline = time.monotonic() + RESET_TIMEOUT
+        pending = {}
+        while time.monotonic() < deadline:
+            for name, client in self._resets.items():
+                if name not in answers and client.service_is_ready():
+                    pending.setdefault(name, []).append(client.call_async(Trigger.Request()))
+            futures = [f for name, fs in pending.items() if name not in answers for f in fs]
+            if len(answers) == len(self._resets):
+                break
+            await self._within(futures, min(RESEND_PERIOD, deadline - time.monotonic()),
+                               any_one=True)
+            for name, fs in pending.items():
+                done = next((f for f in fs if f.done() and f.result() is not None), None)
+                if done is not None and name not in answers:
+                    answers[name] = done.result()
+            if len(answers) == len(self._resets):
+                break
+        for fs in pending.values():
+            for future in fs:
+                if not future.done():
+                    future.cancel()
+        missing = [name for name in self._resets if name not in answers]
+        refused = [f'{name}: {a.message}' for name, a in answers.items() if not a.success]
+        if missing:
+            return (f"no answer from the reset service of {', '.join(missing)} within "
+                    f'{RESET_TIMEOUT:g} s')
+        if refused:
+            return 'a plant refused its reset: ' + '; '.join(refused)
+        return None
+
+    async def _within(self, futures, timeout, any_one=False):
+        """Wait until every (``any_one``: one) future is done or ``timeout`` s passed."""
+        gate = Future()
+
+        def check(_future=None):
+            done = [f.done() for f in futures]
+            if not gate.done() and (any(done) if any_one else all(done)):
+                gate.set_result(True)
+        timer = self.create_timer(max(timeout, 0.001),
+                                  lambda: gate.done() or gate.set_result(False),
+                                  clock=RclClock(clock_type=ClockType.STEADY_TIME),
+                                  callback_group=self.waiting_group)
+        for future in futures:
+            future.add_done_callback(check)
+        check()
+        try:
+            return await gate
+        finally:
+            self.destroy_timer(timer)
+
+    # --------------------------------------------------------------- services
+
+    def _on_pause(self, request, response):
+        """Pause (true) or resume (false) the ticks."""
         response.success = True
-        response.message = (f'stepped {frames} tick(s): {self.time_of(first) / NS:.9g} s to '
-                            f'{self.time_of(self.next_tick - 1) / NS:.9g} s')
+        response.message = self.set_paused(request.data)
+        return response
+
+    async def _on_step(self, request, response):
+        """While paused, publish ``step_frames`` ticks; answer once they are out."""
+        refused = self.not_steppable()
+        if refused is not None:
+            response.success = False
+            response.message = refused
+            return response
+        done = await self.step(self._params['step_frames']).future
+        response.success = True
+        response.message = self.describe(done)
         return response
 
     # ------------------------------------------------------------ diagnostics

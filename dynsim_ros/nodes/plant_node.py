@@ -136,7 +136,7 @@ class PlantNode(Node):
         self._subs = [subscription(
             self, Float64, name, lambda msg, name=name: self._on_input(name, msg), 10,
             lockstep) for name in self._input_names]
-        self._reset_srv = self.create_service(Trigger, 'reset', self._on_reset)
+        self._reset_srv = self.create_service(Trigger, topics.RESET, self._on_reset)
         self._pause_srv = self.create_service(SetBool, 'pause', self._on_pause)
 
         self._follower = None

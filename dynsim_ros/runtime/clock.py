@@ -17,6 +17,12 @@ accumulates no rounding.  Tick ``k`` of the clock is the simulated time
 - :class:`CountedInput` and :class:`TickQueue`: the receiving side of a
   node in lockstep: the sample an instant uses, and the node's own
   instants that are due and not yet done.
+- :class:`Steps`: the step requests of a paused clock (``~/step``, the
+  standard's ``StepSimulation`` and ``SimulateSteps``), done in order.
+- :class:`Plant` and :func:`parse_plants`: the plants of a run (the clock's
+  ``plants`` parameter, ``NODE:MODEL``) as the standard's entities, and
+  :func:`select` to filter them; :func:`transition`: the simulation states
+  (stopped, playing, paused) and which changes the standard allows.
 """
 
 from collections import deque
@@ -326,3 +332,254 @@ class TickQueue:
         """Mark the first pending instant done."""
         self._queue.popleft()
         self.done += 1
+
+
+class StepRequest:
+    """
+    One step of a paused clock: ``count`` ticks, done in order after earlier steps.
+
+    Attributes
+    ----------
+    count : int
+        Ticks asked for.
+    done : int
+        Ticks published for it so far.
+    first, last : int or None
+        The clock's index of its first and last tick, once published.
+    finished : bool
+        Whether it is over (every tick out and complete, or cancelled).
+    cancelled : bool
+        Whether it was cancelled before all its ticks went out.
+
+    """
+
+    def __init__(self, count, on_tick=None):
+        self.count = int(count)
+        self.on_tick = on_tick
+        self.done = 0
+        self.first = self.last = None
+        self.finished = self.count == 0
+        self.cancelled = False
+
+    @property
+    def remaining(self):
+        """Return the ticks still to publish."""
+        return self.count - self.done
+
+
+class Steps:
+    """
+    The step requests of a clock, in order: each published tick counts for the first.
+
+    A request is finished once its last tick is out and ``complete(tick)``
+    says that tick is complete (lockstep: every participant has published
+    what is due by it; paced: at once).  A cancelled request publishes no
+    more ticks.
+    """
+
+    def __init__(self):
+        self._queue = deque()
+        self._out = []
+
+    def add(self, request):
+        """Queue a :class:`StepRequest`; return it."""
+        if not request.finished:
+            self._queue.append(request)
+        return request
+
+    @property
+    def wanted(self):
+        """Return the ticks the queued requests still want published."""
+        return sum(r.remaining for r in self._queue)
+
+    @property
+    def active(self):
+        """Return whether a request is not finished."""
+        return bool(self._queue or self._out)
+
+    def published(self, tick):
+        """Count tick ``tick`` for the first request that still wants ticks."""
+        for request in self._queue:
+            if request.remaining > 0:
+                request.done += 1
+                if request.done == 1:
+                    request.first = tick
+                if request.on_tick is not None:
+                    request.on_tick(request)
+                if request.remaining == 0:
+                    request.last = tick
+                    self._queue.remove(request)
+                    self._out.append(request)
+                return
+
+    def settle(self, complete):
+        """Finish every request whose last tick is complete; return those finished."""
+        finished = [r for r in self._out if complete(r.last)]
+        for request in finished:
+            request.finished = True
+            self._out.remove(request)
+        return finished
+
+    def wait(self, tick):
+        """Return a request of no ticks that finishes once tick ``tick`` is complete."""
+        request = StepRequest(0)
+        request.finished = False
+        request.last = tick
+        self._out.append(request)
+        return request
+
+    def cancel(self, request):
+        """Cancel a request: no more ticks for it; return whether it was still queued."""
+        if request in self._queue:
+            self._queue.remove(request)
+        elif request in self._out:
+            self._out.remove(request)
+        else:
+            return False
+        request.cancelled = request.remaining > 0
+        request.finished = True
+        return True
+
+
+#: The simulation states of the standard this clock can be in, and the ones it refuses.
+STOPPED, PLAYING, PAUSED = 'stopped', 'playing', 'paused'
+
+
+def state_of(paused, next_tick):
+    """Return the simulation state: stopped = paused with no tick since the (re)start."""
+    if not paused:
+        return PLAYING
+    return STOPPED if next_tick == 0 else PAUSED
+
+
+def transition(current, target):
+    """
+    Return ``(outcome, message)`` of a change of simulation state.
+
+    ``outcome`` is ``'ok'``, ``'already'`` (the clock is in that state) or
+    ``'incorrect'`` (the standard's forbidden change: pausing a stopped
+    simulation, which would be a stopped one still).  ``target`` is one of
+    :data:`STOPPED`, :data:`PLAYING`, :data:`PAUSED`.
+    """
+    if current == target:
+        return 'already', f'already {target}'
+    if current == STOPPED and target == PAUSED:
+        return 'incorrect', ('stopped -> paused is not a transition: a stopped simulation '
+                             'is paused at its start already; play it or step it')
+    return 'ok', f'{current} -> {target}'
+
+
+_PLANT = re.compile(r'^(/[A-Za-z_][A-Za-z0-9_]*)+:[A-Za-z_][A-Za-z0-9_]*$')
+
+
+@dataclass(frozen=True)
+class Plant:
+    """
+    A plant of the run, as the standard's entity.
+
+    Attributes
+    ----------
+    name : str
+        Its fully qualified node name (the entity's name), e.g. ``/tank/tank``.
+    model : str
+        Its plant model, e.g. ``tank``.
+    scenario : str
+        The scenario of the run ('' when none is named).
+
+    """
+
+    name: str
+    model: str
+    scenario: str = ''
+
+    @property
+    def namespace(self):
+        """Return the namespace of the node, '/' at the root."""
+        return self.name.rsplit('/', 1)[0] or '/'
+
+    def resolve(self, relative):
+        """Return a name relative to the plant's namespace (its topics and services)."""
+        return self.namespace.rstrip('/') + '/' + relative
+
+    @property
+    def tags(self):
+        """Return the entity's tags: ``model:MODEL`` and, with a scenario, ``scenario:NAME``."""
+        return (f'model:{self.model}',) + ((f'scenario:{self.scenario}',)
+                                           if self.scenario else ())
+
+    @property
+    def spec(self):
+        """Return the plant as ``NODE:MODEL`` text."""
+        return f'{self.name}:{self.model}'
+
+
+def parse_plants(texts, scenario='', name='plants'):
+    """
+    Return the :class:`Plant` of each ``NODE:MODEL`` text (a node may appear once).
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter ``name``, the entry and the form allowed.
+
+    """
+    plants = []
+    for text in texts:
+        if not _PLANT.match(str(text)):
+            raise ValueError(
+                f"parameter '{name}' entry {text!r} is not allowed: NODE:MODEL, the plant "
+                "node's fully qualified name and its plant model (e.g. /tank/tank:tank)")
+        node, model = str(text).rsplit(':', 1)
+        if any(p.name == node for p in plants):
+            raise ValueError(f"parameter '{name}' names the node '{node}' more than once")
+        plants.append(Plant(node, model, scenario))
+    return plants
+
+
+def check_plants(plants, streams, state_topic, name='plants'):
+    """
+    Raise ValueError unless the plants and the lockstep participants agree.
+
+    Each plant's ``state_topic`` (resolved in its namespace) must be a
+    participant, and each participant ending in ``/state_topic`` must be a
+    listed plant's, so that every plant the clock resets or lists is one it
+    steps, and the other way round.  Nothing to check without plants.
+    """
+    if not plants:
+        return
+    topics = {s.topic for s in streams}
+    ours = {p.resolve(state_topic): p for p in plants}
+    for topic, plant in ours.items():
+        if topic not in topics:
+            raise ValueError(
+                f"parameter '{name}' entry '{plant.spec}' is not allowed: its {topic} is not "
+                "among the lockstep 'participants'")
+    for topic in sorted(topics):
+        if topic.endswith('/' + state_topic) and topic not in ours:
+            raise ValueError(
+                f"parameter 'participants' entry '{topic}' is a plant's {state_topic} but no "
+                f"plant of '{name}' publishes it")
+
+
+def select(plants, pattern='', tags=(), match_all=False):
+    """
+    Return the plants whose name matches ``pattern`` and whose tags match ``tags``.
+
+    ``pattern`` is a regular expression searched in the name (as POSIX
+    ``regexec`` does: anywhere unless anchored; empty: every name);
+    ``tags`` match when any (``match_all``: every) tag is the plant's
+    (empty: no tag filter).
+
+    Raises
+    ------
+    ValueError
+        When ``pattern`` is not a regular expression.
+
+    """
+    try:
+        regex = re.compile(pattern)
+    except re.error as err:
+        raise ValueError(f'filter {pattern!r} is not a regular expression: {err}') from None
+    wanted = set(tags)
+    test = wanted.issubset if match_all else (lambda own: bool(wanted & own))
+    return [p for p in plants if regex.search(p.name) and (not wanted or test(set(p.tags)))]

@@ -22,6 +22,8 @@ SIGNAL = 'signal'
 DIAGNOSTICS = '/diagnostics'
 #: Simulated time (absolute), followed with ``use_sim_time``.
 CLOCK = '/clock'
+#: Plant: the ``std_srvs/Trigger`` service that resets it (in its namespace, like ``state``).
+RESET = 'reset'
 
 
 def delivered(topic):

@@ -46,6 +46,12 @@ CLOCK_PARAMETERS = (
           kind='bool', read_only=True),
     Param('diagnostics_period', 1.0, 'wall-clock period of the diagnostics', unit='s',
           minimum=0.05, maximum=60.0, read_only=True),
+    Param('plants', (), 'NODE:MODEL of every plant of the run (fully qualified node name, '
+          'plant model): the entities of the standard simulation services, reset by '
+          '~/reset_simulation; in lockstep the state topic of each is a participant',
+          kind='str_list', read_only=True),
+    Param('scenario', '', 'the scenario of the run (a tag of every plant entity)', kind='str',
+          read_only=True),
 )
 
 LOCKSTEP_PARAMETERS = (
