@@ -41,9 +41,6 @@ POLL_PERIOD = 0.01
 #: Most ticks one lockstep check publishes (ticks that owe nothing go out at once).
 LOCKSTEP_BURST = 1000
 
-#: Longest wait of a reset for the participants to catch up and the plants to answer [s].
-RESET_TIMEOUT = 10.0
-
 
 def _message_type(name):
     """Return the message class of a ``pkg/msg/Type`` name, or None."""
@@ -361,7 +358,7 @@ class ClockNode(Node):
         (``time_too``); then it is paused or running as before (``paused``:
         as given).  ``outcome`` is ``ok``, ``busy`` (a step is in progress or
         another reset) or ``failed`` (the message says which plant or
-        participant did not answer within :data:`RESET_TIMEOUT`).
+        participant did not answer within ``reset_timeout``).
         """
         if self._steps.active or self._resetting:
             return 'busy', ('a step is in progress: wait for it (or cancel the '
@@ -371,17 +368,18 @@ class ClockNode(Node):
         self._resetting = True
         try:
             problem = None
+            timeout = self._params['reset_timeout']
             if self._lockstep and self.next_tick:
                 wait = self._steps.wait(self.next_tick - 1)
                 wait.future = Future()
                 self._settle()
-                if not await self._within([wait.future], RESET_TIMEOUT):
+                if not await self._within([wait.future], timeout):
                     self._steps.cancel(wait)
                     owed = self._book.owed(self.next_tick - 1)
-                    problem = (f'the participants did not catch up within {RESET_TIMEOUT:g} s: '
+                    problem = (f'the participants did not catch up within {timeout:g} s: '
                                + ', '.join(f'{t} ({n} message(s) due)' for t, n in owed.items()))
             if problem is None and plants:
-                problem = await self._reset_plants()
+                problem = await self._reset_plants(timeout)
             if problem is not None:
                 after = was
                 return 'failed', problem + '; the time was not reset'
@@ -403,10 +401,10 @@ class ClockNode(Node):
                 self._pacer.anchor = None
             self._go_on()
 
-    async def _reset_plants(self):
+    async def _reset_plants(self, timeout):
         """Call every plant's ``reset`` (again while unanswered); return a problem or None."""
         answers = {}
-        deadline = time.monotonic() + RESET_TIMEOUT
+        deadline = time.monotonic() + timeout
         pending = {}
         while time.monotonic() < deadline:
             for name, client in self._resets.items():
@@ -431,7 +429,7 @@ class ClockNode(Node):
         refused = [f'{name}: {a.message}' for name, a in answers.items() if not a.success]
         if missing:
             return (f"no answer from the reset service of {', '.join(missing)} within "
-                    f'{RESET_TIMEOUT:g} s')
+                    f'{timeout:g} s')
         if refused:
             return 'a plant refused its reset: ' + '; '.join(refused)
         return None

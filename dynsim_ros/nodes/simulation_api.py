@@ -17,6 +17,7 @@ the run (the clock's ``plants`` parameter) are the entities.  Manual:
 from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.clock import PAUSED, PLAYING, select, STOPPED, transition
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.qos import QoSProfile
 
 try:
     from simulation_interfaces.action import SimulateSteps
@@ -30,6 +31,11 @@ except ImportError as err:
     MISSING = str(err) or type(err).__name__
 else:
     MISSING = None
+
+
+#: QoS of the SimulateSteps feedback: reliable, with a history as long as the longest burst
+#: of ticks one callback of the clock publishes (a lockstep check: 1000).
+FEEDBACK_QOS = QoSProfile(depth=1000)
 
 
 def _result(code, message=''):
@@ -78,10 +84,13 @@ class SimulationApi:
         self.services = [clock.create_service(kind, f'~/{name}', callback, callback_group=g)
                          for kind, name, callback, g in services]
         self._goals = {}
+        # A paused paced clock publishes a step's ticks in a burst: a feedback each,
+        # kept until every reader has it (rclpy's default keeps 10).
         self.action = ActionServer(
             clock, SimulateSteps, '~/simulate_steps', self._simulate,
             goal_callback=lambda goal: GoalResponse.ACCEPT,
-            cancel_callback=self._cancel, callback_group=group)
+            cancel_callback=self._cancel, callback_group=group,
+            feedback_pub_qos_profile=FEEDBACK_QOS)
 
     # ------------------------------------------------------------------ state
 

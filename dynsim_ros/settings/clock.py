@@ -52,6 +52,9 @@ CLOCK_PARAMETERS = (
           kind='str_list', read_only=True),
     Param('scenario', '', 'the scenario of the run (a tag of every plant entity)', kind='str',
           read_only=True),
+    Param('reset_timeout', 10.0, 'wall time a reset waits for the lockstep participants to '
+          "catch up and for each plant's reset service to answer", unit='s', minimum=0.1,
+          maximum=3600.0),
 )
 
 LOCKSTEP_PARAMETERS = (
