@@ -1,7 +1,12 @@
 """The clock's pacing and lockstep arithmetic, without ROS (runtime/clock.py)."""
 
+from dynsim_ros.loop import clocked
+from dynsim_ros.loop.scenario import load_scenario, SCENARIO_NAMES
 from dynsim_ros.runtime.clock import (
-    CountedInput, Lockstep, Pacer, parse_stream, parse_streams, Stream, TickQueue, to_ns)
+    check_plants, CountedInput, Lockstep, Pacer, parse_plants, parse_stream, parse_streams,
+    PAUSED, Plant, PLAYING, select, state_of, StepRequest, Steps, STOPPED, Stream, TickQueue,
+    to_ns, transition)
+from dynsim_ros.runtime.topics import STATE
 import pytest
 
 MS = 1_000_000
@@ -93,3 +98,92 @@ def test_tick_queue_due_in_order_and_restart():
 
 def test_to_ns_rounds():
     assert to_ns(0.01) == 10 * MS and to_ns(0.1 + 0.2) == 300 * MS
+
+
+def test_steps_run_in_order_and_finish_once_complete():
+    steps, ticks = Steps(), []
+    first = steps.add(StepRequest(2, on_tick=lambda r: ticks.append((r.done, r.remaining))))
+    second = steps.add(StepRequest(1))
+    assert steps.wanted == 3 and steps.active
+    assert steps.add(StepRequest(0)).finished, 'no ticks: done at once'
+    for tick in (7, 8, 9):
+        steps.published(tick)
+    assert ticks == [(1, 1), (2, 0)]
+    assert (first.first, first.last, second.first, second.last) == (7, 8, 9, 9)
+    assert steps.wanted == 0
+    assert steps.settle(lambda tick: tick <= 8) == [first]
+    assert first.finished and not second.finished
+    assert steps.settle(lambda tick: True) == [second] and not steps.active
+
+
+def test_a_cancelled_step_publishes_no_more_and_a_wait_finishes_when_complete():
+    steps = Steps()
+    long = steps.add(StepRequest(1000))
+    steps.published(0)
+    assert steps.cancel(long) and long.cancelled and long.finished
+    assert steps.wanted == 0 and not steps.cancel(long)
+    wait = steps.wait(0)
+    assert steps.wanted == 0 and steps.active
+    assert steps.settle(lambda tick: False) == [] and steps.settle(lambda t: True) == [wait]
+
+
+def test_simulation_states_and_transitions():
+    assert (state_of(True, 0), state_of(True, 3), state_of(False, 0)) == \
+        (STOPPED, PAUSED, PLAYING)
+    assert transition(STOPPED, PAUSED)[0] == 'incorrect'
+    assert transition(PAUSED, PAUSED) == ('already', 'already paused')
+    for current, target in ((STOPPED, PLAYING), (PLAYING, PAUSED), (PAUSED, STOPPED),
+                            (PLAYING, STOPPED), (PAUSED, PLAYING)):
+        assert transition(current, target)[0] == 'ok'
+
+
+def test_plants_parse_resolve_and_tags():
+    plant, = parse_plants(['/tank/tank:tank'], 'tank')
+    assert plant == Plant('/tank/tank', 'tank', 'tank')
+    assert plant.resolve('state') == '/tank/state' and plant.spec == '/tank/tank:tank'
+    assert plant.tags == ('model:tank', 'scenario:tank')
+    assert Plant('/x', 'lti').resolve('reset') == '/reset' and Plant('/x', 'lti').tags == \
+        ('model:lti',)
+    for bad in ('tank', '/tank/tank', 'tank:tank', '/tank/tank:', '/t/t:a:b'):
+        with pytest.raises(ValueError, match=f"parameter 'plants' entry '{bad}'"):
+            parse_plants([bad])
+    with pytest.raises(ValueError, match="'/a/a' more than once"):
+        parse_plants(['/a/a:tank', '/a/a:lti'])
+
+
+def test_plants_and_participants_must_agree():
+    plants = parse_plants(['/a/a:tank'])
+    check_plants(plants, parse_streams(['/a/state:0.01', '/a/command:0.02']), 'state')
+    check_plants([], parse_streams(['/b/state:0.01']), 'state')
+    with pytest.raises(ValueError, match="its /a/state is not among"):
+        check_plants(plants, parse_streams(['/a/command:0.02']), 'state')
+    with pytest.raises(ValueError, match="'/b/state' is a plant's state but no plant"):
+        check_plants(plants, parse_streams(['/a/state:0.01', '/b/state:0.01']), 'state')
+
+
+def test_select_by_regex_and_tags():
+    plants = parse_plants(['/tank/tank:tank', '/pitch/aircraft:aircraft_pitch'], 'demo')
+    names = [p.name for p in plants]
+    assert [p.name for p in select(plants)] == names
+    assert [p.name for p in select(plants, 'tank')] == ['/tank/tank']
+    assert [p.name for p in select(plants, '^tank')] == []
+    assert [p.name for p in select(plants, '', ['model:tank', 'model:x'])] == ['/tank/tank']
+    assert select(plants, '', ['model:tank', 'model:x'], match_all=True) == []
+    assert [p.name for p in select(plants, '', ['model:tank', 'scenario:demo'],
+                                   match_all=True)] == ['/tank/tank']
+    with pytest.raises(ValueError, match="filter '\\(' is not a regular expression"):
+        select(plants, '(')
+
+
+@pytest.mark.parametrize('name', SCENARIO_NAMES)
+def test_every_scenario_gives_the_clock_its_plant_agreeing_with_the_participants(name):
+    scenario = load_scenario(name)
+    for clock in ('paced', 'lockstep'):
+        params = clocked.plan(scenario, clock=clock).clock_params
+        plant = next(launch for launch in scenario.nodes() if launch.role == 'plant')
+        assert params['plants'] == (f'{scenario.fqn(plant.name)}:{scenario.plant}',)
+        assert params['scenario'] == name
+        if clock == 'lockstep':
+            check_plants(parse_plants(params['plants']), parse_streams(params['participants']),
+                         STATE)
+    assert not clocked.plan(scenario, clock='wall').clock_params
