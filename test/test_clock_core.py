@@ -155,7 +155,7 @@ def test_plants_and_participants_must_agree():
     plants = parse_plants(['/a/a:tank'])
     check_plants(plants, parse_streams(['/a/state:0.01', '/a/command:0.02']), 'state')
     check_plants([], parse_streams(['/b/state:0.01']), 'state')
-    with pytest.raises(ValueError, match="its /a/state is not among"):
+    with pytest.raises(ValueError, match='its /a/state is not among'):
         check_plants(plants, parse_streams(['/a/command:0.02']), 'state')
     with pytest.raises(ValueError, match="'/b/state' is a plant's state but no plant"):
         check_plants(plants, parse_streams(['/a/state:0.01', '/b/state:0.01']), 'state')

@@ -321,7 +321,7 @@ def test_plants_that_disagree_with_the_participants_are_refused(args, text):
 def test_100_lockstep_step_simulation_steps_give_the_offline_trace(tmp_path):
     Result, State, _, _ = codes()
     profile = tmp_path / 'early_step.yaml'
-    profile.write_text("/aircraft_pitch/controller:\n  ros__parameters:\n"
+    profile.write_text('/aircraft_pitch/controller:\n  ros__parameters:\n'
                        "    setpoint_profile: 'step:0.0,0.2,0.3'\n")
     scenario = load_scenario('aircraft_pitch', [str(profile)], duration=1.0)
     plan = clocked.plan(scenario, clock='lockstep')
