@@ -62,8 +62,15 @@ def main():
     executor.add_node(node)
     clients = {name: node.create_client(getattr(srv, name), f'/clock/{snake(name)}')
                for name in SERVICES}
-    action = ActionClient(node, SimulateSteps, '/clock/simulate_steps',
-                          feedback_sub_qos_profile=QoSProfile(depth=1000))
+    action = ActionClient(node, SimulateSteps, '/clock/simulate_steps')
+    by_goal = {}
+
+    def on_feedback(msg):
+        by_goal.setdefault(bytes(msg.goal_id.uuid), []).append(
+            [msg.feedback.completed_steps, msg.feedback.remaining_steps])
+    node.create_subscription(SimulateSteps.Impl.FeedbackMessage,
+                             '/clock/simulate_steps/_action/feedback', on_feedback,
+                             QoSProfile(depth=1000))
     spin_until(executor, lambda: all(c.service_is_ready() for c in clients.values())
                and action.server_is_ready())
     # A reply can be lost while the server has not matched this client's reply reader.
@@ -75,13 +82,12 @@ def main():
         if ask['op'] == 'call':
             answer = {'response': call(executor, clients, ask)}
         else:
-            feedback = []
-            sent = action.send_goal_async(
-                SimulateSteps.Goal(steps=ask['steps']),
-                feedback_callback=lambda msg: feedback.append(
-                    [msg.feedback.completed_steps, msg.feedback.remaining_steps]))
+            # The feedback as published, from the topic: rclpy's ActionClient drops the
+            # feedback that it takes after the goal's result.
+            sent = action.send_goal_async(SimulateSteps.Goal(steps=ask['steps']))
             spin_until(executor, sent.done)
             handle = sent.result()
+            feedback = by_goal.setdefault(bytes(handle.goal_id.uuid), [])
             result = handle.get_result_async()
             cancel = ask.get('cancel_after')
             answer = {}
@@ -92,6 +98,14 @@ def main():
                     answer['during'] = call(executor, clients, during)
                 handle.cancel_goal_async()
             spin_until(executor, result.done)
+            # The feedback is another topic than the result: the last may come after it.
+            quiet = [time.monotonic(), len(feedback)]
+
+            def settled():
+                if len(feedback) != quiet[1]:
+                    quiet[:] = [time.monotonic(), len(feedback)]
+                return time.monotonic() - quiet[0] > 0.5
+            spin_until(executor, settled)
             answer.update(status=result.result().status,
                           result=message_to_ordereddict(result.result().result),
                           feedback=feedback)

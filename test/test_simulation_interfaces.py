@@ -294,7 +294,7 @@ def test_without_the_package_the_clock_runs_and_says_why(observer):
         observer.spin_for(1.0)
         names.update(observer.node.get_service_names_and_types())
     finally:
-        status, out = stop(proc)
+        status, out = stop(proc, timeout=30.0)
     assert status == 0, out
     assert '/clock/step' in names and '/clock/step_simulation' not in names
     lines = [ln for ln in out.splitlines() if 'standard simulation services' in ln]
