@@ -24,6 +24,9 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <!-- The standard simulation services on the clock node (doc/clock.md); without it
+       the clock runs with its std_srvs services only and says so once. -->
+  <exec_depend>simulation_interfaces</exec_depend>
   <!-- Plots (loop/simulate/report plot FILE); without it only plotting is refused. -->
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- Also used, with no rosdep key (pip, see doc/install.md): mcap (loop record,
@@ -36,6 +39,10 @@
   <test_depend>launch_testing</test_depend>
   <test_depend>ros2launch</test_depend>
   <test_depend>ros2param</test_depend>
+  <test_depend>ros2run</test_depend>
+  <test_depend>ros2topic</test_depend>
+  <test_depend>ros2service</test_depend>
+  <test_depend>ros2action</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
