@@ -25,6 +25,7 @@ console_scripts = [
     'advise = dynsim_ros.cli.advise:main',
     'plant_host = dynsim_ros.nodes.plant_host:main',
     'clock = dynsim_ros.nodes.clock_node:main',
+    'campaign = dynsim_ros.cli.campaign:main',
 ] + [
     f'{executable(plant)} = dynsim_ros.nodes.plant_node:main_{plant}' for plant in MODELS
 ]

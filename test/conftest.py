@@ -1,33 +1,13 @@
 """Shared test fixtures: an isolated ROS domain and the installed executables."""
 
-import fcntl
 import importlib.util
 import os
 import pathlib
 import shutil
 import subprocess
 
+from dynsim_ros.loop import domains
 import pytest
-
-#: Domains the tests allocate from.  Fast DDS gives domain d the ports
-#: 7400 + 250 d + 0..11 + 2 p (participant p); 232 is the last domain whose
-#: ports stay below 65536 (with up to 62 participants).  Below 30 is left to
-#: people's own fixed choices.
-DOMAINS = range(30, 233)
-
-#: Lock file of a domain, held by the test run that uses it for its lifetime.
-LOCK = '/tmp/dynsim_ros_domain_{}.lock'
-
-
-def _take(domain):
-    """Return an open file holding the lock of ``domain``, or None if taken."""
-    handle = open(LOCK.format(domain), 'a')
-    try:
-        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        handle.close()
-        return None
-    return handle
 
 
 def _allocate():
@@ -35,24 +15,16 @@ def _allocate():
     Return ``(domain, lock)``: a ROS domain no other test run on this machine uses.
 
     ``DYNSIM_TEST_DOMAIN_ID`` pins the domain (refused when another run holds
-    it); otherwise the first free one of ``DOMAINS``.  The ambient
-    ``ROS_DOMAIN_ID`` is ignored on purpose: tests must not join the domain of
-    a system someone is running.
+    it); otherwise the first free one of :data:`dynsim_ros.loop.domains.DOMAINS`.
+    The ambient ``ROS_DOMAIN_ID`` is ignored on purpose: tests must not join the
+    domain of a system someone is running.
     """
     pinned = os.environ.get('DYNSIM_TEST_DOMAIN_ID')
-    if pinned is not None:
-        lock = _take(int(pinned))
-        if lock is None:
-            raise pytest.UsageError(
-                f'DYNSIM_TEST_DOMAIN_ID={pinned}: another test run holds '
-                f'{LOCK.format(pinned)}; unset it to get a free domain')
-        return int(pinned), lock
-    for domain in DOMAINS:
-        lock = _take(domain)
-        if lock is not None:
-            return domain, lock
-    raise pytest.UsageError(f'no free ROS domain in {DOMAINS.start}..{DOMAINS.stop - 1}: '
-                            f'every {LOCK.format("<id>")} is held')
+    try:
+        return domains.allocate(pinned)
+    except domains.NoFreeDomain as err:
+        hint = '; unset DYNSIM_TEST_DOMAIN_ID to get a free domain' if pinned else ''
+        raise pytest.UsageError(f'{err}{hint}') from None
 
 
 # Every test run (and the nodes it starts) talks in a domain of its own,
@@ -65,7 +37,7 @@ os.environ.pop('ROS_STATIC_PEERS', None)
 
 def pytest_report_header(config):
     """Name the domain of this run."""
-    return f'ROS_DOMAIN_ID={DOMAIN} (lock {LOCK.format(DOMAIN)})'
+    return f'ROS_DOMAIN_ID={DOMAIN} (lock {domains.LOCK.format(DOMAIN)})'
 
 
 REPO = pathlib.Path(__file__).resolve().parent.parent

@@ -90,6 +90,21 @@ class Evaluation:
         return all(v.passed for v in self.verdicts)
 
 
+#: Requirements on one metric: ``(spec key, metric, text, upper bound?, unit)``; the
+#: command range (``command_min``/``command_max``) is judged as one, ``command_range``.
+METRIC_REQUIREMENTS = (
+    ('overshoot_max', 'overshoot', 'overshoot < {:g} %', True, '%'),
+    ('rise_time_max', 'rise_time', 'rise time < {:g} s', True, 's'),
+    ('settling_time_max', 'settling_time', 'settling time < {:g} s', True, 's'),
+    ('steady_state_error_max', 'steady_state_error', 'steady-state error < {:g} %', True,
+     '%'),
+    ('peak_reduction_min', 'peak_reduction', 'peak reduction >= {:g}x', False, 'x'),
+)
+
+#: Key of the command range requirement's verdict.
+COMMAND_RANGE = 'command_range'
+
+
 def _within(value, limit, upper):
     """Return whether a finite ``value`` is below (``upper``) or above ``limit``."""
     if value is None or not math.isfinite(value):
@@ -104,16 +119,8 @@ def verdicts(spec, metrics):
     A metric that could not be measured (NaN: the response never rose or
     settled within the window) fails its requirement.
     """
-    rules = [
-        ('overshoot_max', 'overshoot', 'overshoot < {:g} %', True, '%'),
-        ('rise_time_max', 'rise_time', 'rise time < {:g} s', True, 's'),
-        ('settling_time_max', 'settling_time', 'settling time < {:g} s', True, 's'),
-        ('steady_state_error_max', 'steady_state_error', 'steady-state error < {:g} %', True,
-         '%'),
-        ('peak_reduction_min', 'peak_reduction', 'peak reduction >= {:g}x', False, 'x'),
-    ]
     out = []
-    for key, metric, text, upper, unit in rules:
+    for key, metric, text, upper, unit in METRIC_REQUIREMENTS:
         if key in spec:
             value = metrics.get(metric, math.nan)
             out.append(Verdict(key, text.format(spec[key]), value,
@@ -124,7 +131,7 @@ def verdicts(spec, metrics):
         lo, hi = metrics.get('command_min', math.nan), metrics.get('command_max', math.nan)
         ok = math.isfinite(lo) and math.isfinite(hi) and lo >= low - _tol(low) \
             and hi <= high + _tol(high)
-        out.append(Verdict('command_range', f'command within [{low:g}, {high:g}]',
+        out.append(Verdict(COMMAND_RANGE, f'command within [{low:g}, {high:g}]',
                            (lo, hi), ok))
     return out
 

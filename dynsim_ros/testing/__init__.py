@@ -248,3 +248,37 @@ def _tail(path, lines=40):
         return '\n'.join(path.read_text(errors='replace').splitlines()[-lines:])
     except OSError:
         return '(no output)'
+
+
+# Robustness campaigns (doc/campaign.md): the table of a whole campaign file.
+
+def run_campaign(path, *, workers=None, scheduler=None, out=None):
+    """
+    Run every run of a campaign file as ``campaign FILE`` does; return the table.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The campaign file.
+    workers : int, optional
+        Local worker processes (default: the cores).
+    scheduler : str, optional
+        A Dask scheduler's address (``tcp://host:8786``) to run on instead.
+    out : str or pathlib.Path, optional
+        Directory for ``runs.csv`` and ``runs.parquet``.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        One row per run: ``run``, the varied keys, ``metric.<name>``,
+        ``requirement.<key>``, ``passed``, ``healthy`` (``pandas.DataFrame(table)``
+        makes a frame of it).
+
+    Raises
+    ------
+    dynsim_ros.campaign.CampaignError
+        For a campaign file that cannot run (the message names the key).
+
+    """
+    from dynsim_ros.campaign import run
+    return run(path, workers=workers, scheduler=scheduler, out=out).table
