@@ -11,7 +11,7 @@ the table.  Needs the ``dask`` and ``distributed`` packages
 (:data:`REQUIREMENTS`).
 """
 
-import importlib.util
+import importlib
 import logging
 import os
 
@@ -34,7 +34,13 @@ class ClusterError(RuntimeError):
 
 def missing(packages):
     """Return the ones of ``packages`` that cannot be imported here."""
-    return [p for p in packages if importlib.util.find_spec(p) is None]
+    absent = []
+    for name in packages:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            absent.append(name)
+    return absent
 
 
 def chunks(total, workers, mode):
