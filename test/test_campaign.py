@@ -2,7 +2,7 @@
 Robustness campaigns (``campaign``, ``dynsim_ros.testing.run_campaign``), offline.
 
 A small campaign of the aircraft pitch scenario (4 draws times a grid of 2
-gains, 4 s judged) runs on a local cluster of 1 and of 2 workers and on a
+gains, 10 s judged) runs on a local cluster of 1 and of 2 workers and on a
 real Dask cluster (a ``dask scheduler`` and two ``dask worker`` processes
 on the loopback); the tables must be equal, run for run, and have the
 columns of the issue.  ``campaign FILE --run INDEX`` of a failing run must
@@ -30,7 +30,7 @@ scenario: aircraft_pitch
 mode: offline
 runs: 4
 seed: 7
-duration: 4
+duration: 10
 vary:
   plant.airframe_a: {scale: {uniform: [0.8, 1.2]}}
   plant.actuator_time_constant: {uniform: [0.04, 0.06]}
