@@ -16,7 +16,7 @@ import subprocess
 import sys
 import time
 
-from conftest import error_line, installed, run_installed
+from conftest import error_line, run_installed
 from dynsim_ros.campaign import table as tables
 from dynsim_ros.campaign.spec import load_campaign
 from dynsim_ros.cli import campaign as cli
@@ -132,7 +132,7 @@ BAD = [
     (('seed: 7', 'seed: -1'), "'seed' = -1 is not allowed: a whole number >= 0"),
     (('duration: 4', 'duration: -1'), "'duration' = -1 is not allowed"),
     (('plant.airframe_a:', 'airframe_a:'), "'vary.airframe_a' = {'scale': {'uniform': "
-                                           "[0.8, 1.2]}} is not allowed: a key ROLE.PARAMETER"),
+                                           '[0.8, 1.2]}} is not allowed: a key ROLE.PARAMETER'),
     (('plant.airframe_a:', 'plant.wingspan:'), "'vary.plant.wingspan' = {'scale': "
                                                "{'uniform': [0.8, 1.2]}} is not allowed: a "
                                                'parameter of the plant node'),

@@ -20,7 +20,7 @@ import tempfile
 from dynsim_ros.campaign.spec import write_overrides
 from dynsim_ros.loop import offline, results
 from dynsim_ros.loop.evaluation import evaluate, EvaluationError
-from dynsim_ros.loop.scenario import load, ScenarioError, scenario_name
+from dynsim_ros.loop.scenario import load, scenario_name, ScenarioError
 from dynsim_ros.settings.params import ParameterError
 
 #: ``loop``'s exit status of a configuration error and of a run that was not healthy.

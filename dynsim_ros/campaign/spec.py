@@ -20,7 +20,7 @@ import pathlib
 import zlib
 
 from dynsim_ros.loop import fault_schedule
-from dynsim_ros.loop.scenario import is_scenario_file, LOOP_BLOCK, load, node_names, \
+from dynsim_ros.loop.scenario import is_scenario_file, load, LOOP_BLOCK, node_names, \
     node_specs, ScenarioError
 from dynsim_ros.runtime.diagnostics import CONTROLLER, PLANT, SENSOR, SIGNAL
 from dynsim_ros.settings import plant as plant_settings
@@ -464,7 +464,7 @@ def _vary(vary, scenario, campaign):
         draw = parse_draw(where, value)
         if role == CONTROLLER and campaign.external:
             if draw.kind == 'scale':
-                raise _bad(where, value, "a draw of the value itself: the controller is the "
+                raise _bad(where, value, 'a draw of the value itself: the controller is the '
                            "user's node (controller_command), whose values are not known")
             specs[key] = None
             draws[key] = draw

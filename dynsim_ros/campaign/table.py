@@ -42,8 +42,10 @@ def _number(value):
 
 def build(campaign, results):
     """
-    Return the table of ``results`` (one :class:`~dynsim_ros.campaign.runner.RunResult`
-    per run, any order), rows in run order.
+    Return the table of ``results``, rows in run order.
+
+    ``results`` holds one :class:`~dynsim_ros.campaign.runner.RunResult` per
+    run, in any order.
     """
     results = sorted(results, key=lambda r: r.index)
     records = [r.record for r in results]

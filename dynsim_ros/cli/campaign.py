@@ -44,7 +44,7 @@ def parser():
         'plants, sensors and faults, in parallel on this machine or a Dask cluster, and '
         'report the pass rate and the worst runs.',
         epilog='exit status: 0 every run healthy, 2 usage or campaign file error, 3 a run '
-        'not healthy or no cluster; with --run: loop\'s status')
+        "not healthy or no cluster; with --run: loop's status")
     p.add_argument('file', metavar='FILE', help='the campaign file (doc/campaign.md)')
     p.add_argument('--workers', type=int, metavar='N',
                    help=f'local worker processes (default: the cores, {os.cpu_count()})')
@@ -89,7 +89,7 @@ def rerun(campaign, index, plot=None):
           + f', seed {campaign.seed})', flush=True)
     for column, value in campaign.values(index).items():
         kind = campaign.vary.get(column)
-        note = ' (factor on the scenario\'s value)' if kind is not None \
+        note = " (factor on the scenario's value)" if kind is not None \
             and kind.kind == 'scale' else ''
         print(f'  {column} = {value!r}{note}', flush=True)
     lock = None
@@ -148,7 +148,7 @@ def _check_options(args, p):
         if not parent.is_dir():
             p.error(f"--plot {args.plot!r}: the directory '{parent}' does not exist")
     if args.out and not pathlib.Path(args.out).resolve().parent.is_dir():
-        p.error(f"--out {args.out!r}: its parent directory does not exist")
+        p.error(f'--out {args.out!r}: its parent directory does not exist')
 
 
 def main(argv=None):
