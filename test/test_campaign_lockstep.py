@@ -44,6 +44,7 @@ vary:
     rerun = run_installed('campaign', str(path), '--run', '1', timeout=240)
     assert 'run 1 of 2' in rerun.stdout and 'controller.kp = 6.0' in rerun.stdout
     assert 'run HEALTHY' in rerun.stdout
+    assert f'starting the controller: {command} --ros-args -p kp:=6.0' in rerun.stdout
     lines = rerun.stdout.splitlines()
     for label, metric, unit in (('overshoot', 'overshoot', '%'),
                                 ('peak |command|', 'peak_command', 'rad'),

@@ -9,7 +9,7 @@ runs that passed in one colour and the others in another.
 """
 
 from dynsim_ros.campaign import table as tables
-from dynsim_ros.loop.plots import _save, plot_format
+from dynsim_ros.loop.plots import _label, _save, plot_format
 import numpy as np
 
 #: Points of the envelope's time grid.
@@ -24,9 +24,12 @@ def envelope(results, duration):
     Return ``(t, median, p5, p95)`` of the runs' responses on one time grid.
 
     Each response (time after the step [s], output) is interpolated onto
-    ``GRID_POINTS`` times from 0 to ``duration``; runs without one are left out.
+    ``GRID_POINTS`` times from the earliest sample to ``duration``; runs
+    without one are left out.
     """
-    t = np.linspace(0.0, duration, GRID_POINTS)
+    starts = [r.response[0][0] for r in results if r.response is not None
+              and len(r.response[0])]
+    t = np.linspace(min(starts, default=0.0), duration, GRID_POINTS)
     curves = [np.interp(t, r.response[0], r.response[1]) for r in results
               if r.response is not None and len(r.response[0])]
     if not curves:
@@ -83,7 +86,7 @@ def plot_campaign(path, campaign, outcome):
     ax.set_title(f'campaign {campaign.name}: {n} runs, pass rate {100 * rate:.1f} % '
                  f'(95 % interval {100 * low:.1f} .. {100 * high:.1f} %)')
     ax.set_xlabel('time after the step [s]')
-    ax.set_ylabel('controlled output')
+    ax.set_ylabel(_label(*campaign.output))
     ax.grid(True, alpha=0.3)
     ax.legend(loc='lower right')
     passed = tables.successes(table)

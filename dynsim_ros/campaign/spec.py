@@ -212,6 +212,8 @@ class Campaign:
         The scenario's command input.
     spec : dict
         The scenario's requirements (``spec.*`` without the prefix) and limits.
+    output : tuple of (str, str)
+        The controlled output and its unit, for figures.
 
     """
 
@@ -231,6 +233,7 @@ class Campaign:
     inputs: tuple = ()
     command_input: str = ''
     spec: dict = field(default_factory=dict)
+    output: tuple = ('', '')
 
     @property
     def name(self):
@@ -438,7 +441,8 @@ def load_campaign(path, check_runs=True):
         namespace=scenario.namespace,
         nodes=dict(node_names(scenario.plant, scenario.disturbance_input)),
         inputs=tuple(scenario.inputs), command_input=scenario.command_input,
-        spec=dict(scenario.spec))
+        spec=dict(scenario.spec), output=(scenario.controlled_output,
+                                          scenario.unit(scenario.controlled_output)))
     campaign.vary, specs = _vary(data.get('vary'), scenario, campaign)
     campaign.faults = _faults(data.get('faults'))
     if check_runs:
