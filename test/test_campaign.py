@@ -260,7 +260,7 @@ def tables_three_ways(tmp_path_factory, dask_cluster):
     address, procs = dask_cluster
     _wait_for_workers(address, 2)
     proc = run_installed('campaign', path, '--scheduler', address, '--out',
-                         str(tmp / 'dask'), timeout=240)
+                         str(tmp / 'dask'), '--plot', str(tmp / 'envelope.png'), timeout=240)
     return path, tmp, one, two, proc
 
 
@@ -273,6 +273,9 @@ def test_same_table_with_1_and_2_workers_and_on_a_dask_cluster(tables_three_ways
     texts = {where: (tmp / where / 'runs.csv').read_text() for where in ('one', 'two', 'dask')}
     assert texts['one'] == texts['two'] == texts['dask']
     assert 'on tcp://127.0.0.1:' in proc.stdout
+    # The figure, from the responses the cluster's workers sent back.
+    assert f'plot written to {tmp / "envelope.png"}' in proc.stdout
+    assert (tmp / 'envelope.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     # Both kp of the grid ran; the lower gain's overshoot fails, so not all pass.
     assert 0 < int(np.sum(one['passed'])) < 8
     assert one['healthy'].all()
