@@ -130,7 +130,7 @@ BAD = [
     (('runs: 4', 'runs: 0'), "'runs' = 0 is not allowed: the number of draws"),
     (('runs: 4', 'runs: 2.5'), "'runs' = 2.5 is not allowed"),
     (('seed: 7', 'seed: -1'), "'seed' = -1 is not allowed: a whole number >= 0"),
-    (('duration: 4', 'duration: -1'), "'duration' = -1 is not allowed"),
+    (('duration: 10', 'duration: -1'), "'duration' = -1 is not allowed"),
     (('plant.airframe_a:', 'airframe_a:'), "'vary.airframe_a' = {'scale': {'uniform': "
                                            '[0.8, 1.2]}} is not allowed: a key ROLE.PARAMETER'),
     (('plant.airframe_a:', 'plant.wingspan:'), "'vary.plant.wingspan' = {'scale': "
