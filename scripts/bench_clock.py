@@ -17,10 +17,20 @@ Prints (measured, not asserted):
 
 Run after ``source scripts/env.sh`` with a ``ROS_DOMAIN_ID`` of your own:
 ``python3 scripts/bench_clock.py [--duration SECONDS] [--paced-seconds S]``.
+
+Side by side with another checkout (built and set up the same way), e.g.
+the previous main: ``--compare DIR [--rounds N]`` runs only the lockstep
+loops, alternating between DIR and this checkout in one session (each run
+in a child process with that checkout's ``scripts/env.sh``), and prints
+each run and the ratios of the medians (the machine is shared: compare
+ratios of one session, not figures of different sessions).
 """
 
 import argparse
+import json
+import os
 import pathlib
+import shlex
 import signal
 import subprocess
 import sys
@@ -47,6 +57,59 @@ def lockstep(duration, external=False):
     if hops:
         print('  mean wall time per hop [ms]: ' + ', '.join(
             f'{name} {1e3 * value:.3f}' for name, value in hops.items()))
+
+
+#: What a child process of ``--compare`` runs: one lockstep loop, printed as JSON.
+_CHILD = """
+import json, pathlib, sys
+from dynsim_ros.loop import online
+from dynsim_ros.loop.scenario import load_scenario
+duration, external, pid = float(sys.argv[1]), sys.argv[2] == '1', sys.argv[3]
+extra = {'controller_command': f'{sys.executable} {pid}'} if external else {}
+trace, health = online.run(load_scenario('aircraft_pitch', duration=duration),
+                           clock='lockstep', **extra)
+print(json.dumps({'rate': health.sim_time / health.wall_time, 'healthy': health.healthy,
+                  'hops': trace.extra.get('hops') or {}}))
+"""
+
+
+def _child_lockstep(tree, duration, external):
+    """Run one lockstep loop of checkout ``tree`` in a child process; return its JSON."""
+    pid = pathlib.Path(tree) / 'test' / 'external_pid.py'
+    script = (f'source {shlex.quote(str(pathlib.Path(tree) / "scripts" / "env.sh"))} '
+              f'>/dev/null && exec python3 -c {shlex.quote(_CHILD)} {duration} '
+              f'{int(external)} {shlex.quote(str(pid))}')
+    out = subprocess.run(['bash', '-c', script], capture_output=True, text=True,
+                         env=dict(os.environ), timeout=600)
+    lines = [line for line in out.stdout.splitlines() if line.startswith('{')]
+    if out.returncode or not lines:
+        return {'rate': float('nan'), 'healthy': False,
+                'error': (out.stderr.strip().splitlines() or ['no output'])[-1]}
+    return json.loads(lines[-1])
+
+
+def compare(base, duration, rounds):
+    """Run the lockstep loops of ``base`` and of this checkout alternately; print ratios."""
+    here = pathlib.Path(__file__).resolve().parent.parent
+    trees = {'before': pathlib.Path(base).resolve(), 'after': here}
+    print(f'side by side: before = {trees["before"]}, after = {here}; {rounds} rounds, '
+          f'--duration {duration:g}; load average {os.getloadavg()[0]:.2f}')
+    for external in (False, True):
+        what = 'external test controller' if external else 'our controller'
+        rates = {'before': [], 'after': []}
+        for k in range(rounds):
+            for name in (('before', 'after') if k % 2 == 0 else ('after', 'before')):
+                got = _child_lockstep(trees[name], duration, external)
+                rates[name].append(got['rate'])
+                hops = ', '.join(f'{h} {1e3 * v:.2f}' for h, v in got.get('hops', {}).items())
+                print(f'  {what}, {name}: {got["rate"]:.2f} x real time'
+                      + ('' if got['healthy'] else f' NOT healthy {got.get("error", "")}')
+                      + (f' (hops [ms]: {hops})' if hops else ''), flush=True)
+        med = {name: float(np.median(r)) for name, r in rates.items()}
+        print(f'lockstep aircraft_pitch, {what}: before {med["before"]:.2f} x, after '
+              f'{med["after"]:.2f} x real time (medians of {rounds}); after / before = '
+              f'{med["after"] / med["before"]:.2f}', flush=True)
+    print(f'load average at end {os.getloadavg()[0]:.2f}')
 
 
 def paced(rate, seconds):
@@ -90,7 +153,14 @@ def main():
                    help='judged seconds after the step of the lockstep loop (default 5)')
     p.add_argument('--paced-seconds', type=float, default=5.0,
                    help='wall seconds per paced rate (default 5)')
+    p.add_argument('--compare', metavar='DIR',
+                   help='another checkout: run only the lockstep loops, alternating with it')
+    p.add_argument('--rounds', type=int, default=3,
+                   help='with --compare: runs of each loop per checkout (default 3)')
     args = p.parse_args()
+    if args.compare:
+        compare(args.compare, args.duration, args.rounds)
+        return
     lockstep(args.duration)
     lockstep(args.duration, external=True)
     for rate in (0.5, 2.0, 10.0):

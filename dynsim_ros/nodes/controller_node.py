@@ -12,6 +12,7 @@ from dynsim_ros.nodes.common import (
     finite, ParameterBinding, refuse_unknown_overrides, run_node, WARN_PERIOD)
 from dynsim_ros.nodes.diagnostics import StatusPublisher
 from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, publisher, subscription
+from dynsim_ros.nodes.on_demand import publish_value
 from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.clock import to_ns
 from dynsim_ros.runtime.diagnostics import (
@@ -219,7 +220,7 @@ class ControllerNode(Node):
         values = self._binding.values
         if self._profile is not None:
             self.setpoint = self._profile(t)
-            self._setpoint_pub.publish(Float64(data=self.setpoint))
+            publish_value(self._setpoint_pub, self.setpoint)
         elif self._topic_setpoint is not None:
             self.setpoint = self._topic_setpoint
         else:
@@ -240,7 +241,7 @@ class ControllerNode(Node):
             self._log_transition(action, age)
         self.action = action
         self.command = command
-        self._command_pub.publish(Float64(data=float(command)))
+        publish_value(self._command_pub, float(command))
         self.counts['commands'] += 1
 
     def _log_transition(self, action, age):

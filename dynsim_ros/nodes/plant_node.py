@@ -21,6 +21,7 @@ from dynsim_ros.nodes.common import (
     WARN_PERIOD)
 from dynsim_ros.nodes.diagnostics import StatusPublisher
 from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, publisher, subscription
+from dynsim_ros.nodes.on_demand import publish_value
 from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.diagnostics import input_key, NOT_AVAILABLE, PLANT, PlantKeys
 from dynsim_ros.runtime.frame_guard import advance_guarded, outputs_guarded
@@ -475,7 +476,8 @@ class PlantNode(Node):
         values = dict(zip(self._states, sim.x))
         values.update(zip(self._outputs, y))
         for name in self._topics:
-            self._value_pubs[name].publish(Float64(data=float(values[name])))
+            # A value topic nobody reads costs nothing (``state`` always goes out).
+            publish_value(self._value_pubs[name], float(values[name]))
         # Last, so that a state message means the whole frame is out (lockstep counts it).
         self._state_pub.publish(msg)
 

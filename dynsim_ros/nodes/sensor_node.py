@@ -10,6 +10,7 @@ from dynsim_ros.nodes.common import (
     finite, ParameterBinding, refuse_unknown_overrides, run_node, WARN_PERIOD)
 from dynsim_ros.nodes.diagnostics import StatusPublisher
 from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, output, subscription
+from dynsim_ros.nodes.on_demand import publish_value
 from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.clock import to_ns
 from dynsim_ros.runtime.diagnostics import (
@@ -169,7 +170,7 @@ class SensorNode(Node):
             sample = self._counted.values[needed - 1]
             if finite(sample):
                 value = self.sensor.sample(float(sample))
-        self._publisher.publish(Float64(data=float('nan') if value is None else value))
+        publish_value(self._publisher, float('nan') if value is None else value)
         if self._delivery is not None:
             self._delivery.sent(elapsed)
         if value is not None:
@@ -181,7 +182,7 @@ class SensorNode(Node):
             return
         value = self.sensor.sample(self._latest)
         if value is not None:
-            self._publisher.publish(Float64(data=value))
+            publish_value(self._publisher, value)
             self.published += 1
 
     def stale_timeout(self):

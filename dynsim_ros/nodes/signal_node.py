@@ -11,6 +11,7 @@ User manuals: ``doc/signal.md``, ``doc/clock.md``.
 from dynsim_ros.nodes.common import ParameterBinding, refuse_unknown_overrides, run_node
 from dynsim_ros.nodes.diagnostics import StatusPublisher
 from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, output
+from dynsim_ros.nodes.on_demand import publish_value
 from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.clock import to_ns
 from dynsim_ros.runtime.diagnostics import OK, SIGNAL, SignalKeys, STATUS_PERIOD
@@ -18,7 +19,6 @@ from dynsim_ros.settings.clock import LOCKSTEP_PARAMETERS
 from dynsim_ros.settings.signal_source import all_parameters, profile_signal
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from std_msgs.msg import Float64
 
 
 class SignalNode(Node):
@@ -60,7 +60,7 @@ class SignalNode(Node):
     def _publish_at(self, elapsed):
         """Publish the profile's value at ``elapsed`` [ns since the start]."""
         self.value = float(self._signal(elapsed * 1e-9))
-        self._pub.publish(Float64(data=self.value))
+        publish_value(self._pub, self.value)
         if self._delivery is not None:
             self._delivery.sent(elapsed)
         self.published += 1
