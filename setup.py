@@ -24,6 +24,7 @@ console_scripts = [
     'signal = dynsim_ros.nodes.signal_node:main',
     'advise = dynsim_ros.cli.advise:main',
     'plant_host = dynsim_ros.nodes.plant_host:main',
+    'loop_host = dynsim_ros.nodes.loop_host:main',
     'clock = dynsim_ros.nodes.clock_node:main',
 ] + [
     f'{executable(plant)} = dynsim_ros.nodes.plant_node:main_{plant}' for plant in MODELS
@@ -36,7 +37,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools'],

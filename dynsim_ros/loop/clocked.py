@@ -169,6 +169,11 @@ def plan(scenario, clock='wall', real_time_factor=1.0, controller='builtin',
         participants.append(_spec(f'{ns}/{scenario.disturbance_input}', dist))
         result.streams['disturbance'] = Stream(scenario.disturbance_input, dist)
     if external:
+        # The external node needs every sample made before its instant, delivered, and no
+        # tick past its instant before its command: the deliveries (each after that
+        # command) say both.  Our plant counts its inputs and need not hold a tick back
+        # (the sensor's delivery at t waits for the frame before t: at most a frame behind).
+        participants.remove(_spec(f'{ns}/state', frame))
         del roles['controller']
         after = (_spec('command', control, command_offset),)
         roles['sensor']['lockstep_after'] = after

@@ -14,7 +14,9 @@ waited for (:mod:`dynsim_ros.loop.external`).  What is measured and when a
 run is healthy: ``doc/loop.md``, ``doc/clock.md``.
 """
 
+import contextlib
 import json
+import os
 import pathlib
 import shutil
 import tempfile
@@ -25,7 +27,9 @@ from dynsim_ros.loop.external import (
     controller_argv, external_controllers, SetpointSource, unmatched)
 from dynsim_ros.loop.health import assess, input_fed
 from dynsim_ros.loop.monitor import lacking, MonitorThread
-from dynsim_ros.loop.processes import command_line, executable, NodeProcess, OnlineError
+from dynsim_ros.loop.processes import (
+    command_line, executable, HOST, hosted_command_line, lockstep_environment, NodeProcess,
+    OnlineError)
 from dynsim_ros.loop.scenario import NodeLaunch
 from dynsim_ros.loop.traces import Series, Trace
 from dynsim_ros.nodes.service_calls import call
@@ -56,8 +60,25 @@ QUIET_TIMEOUT = 3.0
 #: The same with an external controller, once the runner sees it matched: its links to our
 #: sensor and plant are between other processes, invisible here (doc/clock.md) [s].
 EXTERNAL_SETTLE_TIME = 2.0
+#: Lockstep: run our nodes in one process (:data:`HOST`).
+HOSTED = os.environ.get('DYNSIM_LOCKSTEP_HOSTED', '1') == '1'
 #: Name of the user's controller process in the run's health and logs.
 USER_CONTROLLER = 'user controller'
+
+
+@contextlib.contextmanager
+def _environment(values):
+    """Set the environment variables ``values`` for the block (the runner's own DDS)."""
+    before = {name: os.environ.get(name) for name in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for name, value in before.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 class _Run:
@@ -77,8 +98,11 @@ class _Run:
             writer.add_metadata(RUN_RECORD, run_metadata(scenario, origin, self.logdir))
         extra = ((lambda context: SetpointSource(scenario, context, plan))
                  if plan.controller == 'external' else None)
-        self.spinner = MonitorThread(scenario, origin, writer, sim_time=plan.clocked,
-                                     lockstep=plan.clock == 'lockstep', extra=extra)
+        #: Lockstep: every process of the run gets the lockstep Fast DDS profile.
+        self.env = lockstep_environment() if plan.clock == 'lockstep' else {}
+        with _environment(self.env):
+            self.spinner = MonitorThread(scenario, origin, writer, sim_time=plan.clocked,
+                                         lockstep=plan.clock == 'lockstep', extra=extra)
         self.monitor = self.spinner.monitor
         self.extra_args = []
         if plan.clocked:
@@ -127,8 +151,16 @@ class _Run:
     def spawn(self, launch):
         """Start one node's process; return it."""
         argv = command_line(self.scenario, launch) + self.extra_args
-        self.processes.append(NodeProcess(launch, argv, self.logdir))
+        self.processes.append(NodeProcess(launch, argv, self.logdir, env=self.env))
         return self.processes[-1]
+
+    def spawn_hosted(self, launches):
+        """Start the nodes of ``launches`` in one process (:data:`HOST`); return their views."""
+        argv = hosted_command_line(self.scenario, launches) + self.extra_args
+        host = NodeProcess(launches[0], argv, self.logdir, log_name=HOST, env=self.env)
+        procs = [host] + [host.sharing(launch) for launch in launches[1:]]
+        self.processes += procs
+        return procs
 
     def wait_connected(self, proc):
         """Wait until the node of ``proc`` is in the graph and has been heard."""
@@ -155,7 +187,7 @@ class _Run:
         launch = NodeLaunch('clock', clocked.CLOCK_NODE, clocked.CLOCK_NODE)
         self.processes.append(NodeProcess(
             launch, [executable(clocked.CLOCK_NODE), '--ros-args', '--params-file', str(path)],
-            self.logdir))
+            self.logdir, env=self.env))
         self.pause_client = self.monitor.create_client(SetBool, f'/{clocked.CLOCK_NODE}/pause')
         self.wait(self.pause_client.service_is_ready, START_TIMEOUT, 'the clock node')
 
@@ -163,7 +195,9 @@ class _Run:
         """Start the user's controller command in the scenario's namespace."""
         argv = controller_argv(command, self.scenario, self.plan.clocked)
         launch = NodeLaunch('controller', argv[0], USER_CONTROLLER)
-        self.processes.append(NodeProcess(launch, argv, self.logdir, log_name='user_controller'))
+        # The user's node too: its readers then acknowledge our samples at once.
+        self.processes.append(NodeProcess(launch, argv, self.logdir, log_name='user_controller',
+                                          env=self.env))
 
     def wait_external(self, timeout):
         """Wait for a node that subscribes measurement and setpoint and publishes command."""
@@ -360,7 +394,15 @@ def run(scenario, log=None, writer=None, clock='wall', real_time_factor=1.0,
                     if not (launch.role == 'controller' and plan.controller == 'external')]
         later = [launch for launch in launches if launch.role == 'signal' and not plan.clocked]
         started = []
-        for launch in [launch for launch in launches if launch not in later]:
+        # Lockstep: our nodes in one process, so that a tick goes from node to node
+        # without a hop between processes (an external controller stays its own process).
+        hosted = ([launch for launch in launches if launch not in later]
+                  if plan.clock == 'lockstep' and HOSTED else [])
+        if hosted:
+            log(f"starting {', '.join(launch.executable for launch in hosted)} in one "
+                f'{HOST} process in {scenario.namespace}')
+            started += state.spawn_hosted(hosted)
+        for launch in [launch for launch in launches if launch not in later + hosted]:
             log(f'starting {launch.executable} as {scenario.fqn(launch.name)}')
             started.append(state.spawn(launch))
         for proc in started:

@@ -8,6 +8,13 @@ import subprocess
 #: Longest wait for a node to exit after SIGINT [s].
 STOP_TIMEOUT = 10.0
 
+#: The Fast DDS profile of lockstep runs, in the package's share directory: reliable
+#: readers answer a heartbeat, writers an acknack, at once (Fast DDS waits 5 ms each).
+LOCKSTEP_PROFILE = 'config/lockstep_fastdds.xml'
+
+#: The environment variables that name Fast DDS's default XML profiles file (2.x, 3.x).
+PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
 
 class OnlineError(RuntimeError):
     """The online run could not be done (a node failed, no step); the message says why."""
@@ -35,6 +42,24 @@ def executable(name):
     return str(path)
 
 
+def lockstep_environment(environ=None):
+    """
+    Return the environment variables that give a process the lockstep Fast DDS profile.
+
+    Empty when ``environ`` (default: ``os.environ``) already names a profiles
+    file (the user's own choice stays) or the package is not installed.
+    """
+    environ = os.environ if environ is None else environ
+    if any(environ.get(name) for name in PROFILE_VARIABLES):
+        return {}
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = pathlib.Path(get_package_share_directory('dynsim_ros')) / LOCKSTEP_PROFILE
+    except (ImportError, LookupError, ValueError):
+        return {}
+    return {name: str(path) for name in PROFILE_VARIABLES} if path.exists() else {}
+
+
 def command_line(scenario, launch):
     """Return the argv that starts one node of the scenario."""
     argv = [executable(launch.executable), '--ros-args', '-r', f'__ns:={scenario.namespace}']
@@ -42,6 +67,22 @@ def command_line(scenario, launch):
         argv += ['--params-file', str(path)]
     for source, target in launch.remaps:
         argv += ['-r', f'{source}:={target}']
+    return argv
+
+
+#: The executable that runs several of our nodes in one process (lockstep).
+HOST = 'loop_host'
+
+
+def hosted_command_line(scenario, launches):
+    """Return the argv that starts the nodes of ``launches`` in one ``loop_host`` process."""
+    argv = [executable(HOST)] + [launch.executable for launch in launches]
+    argv += ['--ros-args', '-r', f'__ns:={scenario.namespace}']
+    for path in scenario.files:
+        argv += ['--params-file', str(path)]
+    for launch in launches:
+        for source, target in launch.remaps:
+            argv += ['-r', f'{launch.name}:{source}:={target}']
     return argv
 
 
@@ -59,18 +100,26 @@ class NodeProcess:
         Where its log (stdout and stderr) goes.
     log_name : str, optional
         The log file's name without ``.log`` (default: the node name).
+    env : dict, optional
+        Extra environment variables of the process.
 
     """
 
-    def __init__(self, launch, argv, logdir, log_name=None):
+    def __init__(self, launch, argv, logdir, log_name=None, env=None):
         self.launch = launch
         self.argv = argv
         self.log_path = pathlib.Path(logdir) / f'{log_name or launch.name}.log'
-        env = dict(os.environ, PYTHONUNBUFFERED='1')
+        env = dict(os.environ, PYTHONUNBUFFERED='1', **(env or {}))
         with open(self.log_path, 'wb') as log:
             self.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log,
                                          stderr=subprocess.STDOUT, env=env)
         self.exit_code = None
+
+    def sharing(self, launch):
+        """Return a view of this process as the process of another node it hosts."""
+        view = object.__new__(NodeProcess)
+        view.__dict__.update(self.__dict__, launch=launch)
+        return view
 
     @property
     def name(self):
