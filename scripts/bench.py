@@ -307,6 +307,7 @@ class _Diagnostics:
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('bench_monitor', context=self.context)
         self.latest = {}
+        self._states = []
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on, 100)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -320,6 +321,14 @@ class _Diagnostics:
                 self.executor.spin_once(timeout_sec=0.1)
         except Exception:  # noqa: B902 - shutdown races end the thread
             pass
+
+    def watch_states(self, topics):
+        """Subscribe the ``JointState`` of ``topics`` (replacing the ones before)."""
+        from sensor_msgs.msg import JointState
+        for sub in self._states:
+            self.node.destroy_subscription(sub)
+        self._states = [self.node.create_subscription(JointState, t, lambda m: None, 10)
+                        for t in topics]
 
     def _on(self, msg):
         """Keep each status's values by status name."""
@@ -526,11 +535,16 @@ def bench_plants(quick, diag):
             note='no plant_host executable yet')
         return
     best = None
-    for n in ((25, 50) if quick else (25, 50, 75, 100)):
-        argv = [str(host)] + [f'table:/host{i}' for i in range(n)] + [
+    for n in ((40, 80) if quick else (40, 60, 80, 100)):
+        # Tank plants; each one's state and the diagnostics subscribed, value topics not.
+        argv = [str(host)] + [f'tank:/host{i}' for i in range(n)] + [
             '--ros-args', '-p', 'diagnostics_period:=0.5']
-        cpu, slips, heard, ok = _measure([argv], seconds, diag,
-                                         warmup=WARMUP[MODE[0]] + 0.05 * n)
+        diag.watch_states([f'/host{i}/state' for i in range(n)])
+        try:
+            cpu, slips, heard, ok = _measure([argv], seconds, diag,
+                                             warmup=WARMUP[MODE[0]] + 0.05 * n)
+        finally:
+            diag.watch_states([])
         if heard < n or slips != 0 or not ok:
             row('plants', f'{n} plants in one plant_host at 100 Hz', 'slipped', None,
                 note=f'{int(slips) if slips == slips else "?"} slips, {heard} heard; '
@@ -539,8 +553,9 @@ def bench_plants(quick, diag):
         best = (n, cpu)
     if best:
         n, cpu = best
-        row('plants', 'plants per core at 100 Hz, many per process', n / cpu, 50.0,
-            note=f'{n} in one process with 0 slips; {cpu * 100:.0f} % of a core; goal 50')
+        row('plants', 'tank plants per core at 100 Hz, many per process', n / cpu, 80.0,
+            note=f'{n} in one plant_host with 0 slips, state and diagnostics subscribed; '
+            f'{cpu * 100:.0f} % of a core; goal 80')
 
 
 def bench_clock(quick):
@@ -634,6 +649,51 @@ def _ping(seconds):
 SECTIONS = ('offline', 'cpu', 'rate', 'latency', 'plants', 'clock')
 
 
+def _section_rows(tree, section, quick):
+    """Run one section with checkout ``tree``'s nodes and package; return its rows."""
+    tree = pathlib.Path(tree).resolve()
+    lib = tree / 'install' / 'dynsim_ros' / 'lib' / 'dynsim_ros'
+    cmd = (f'source {tree}/scripts/env.sh >/dev/null && exec python {HERE / "bench.py"} '
+           f'--only {section} --lib {lib}' + (' --quick' if quick else ''))
+    out = subprocess.run(['bash', '-c', cmd], capture_output=True, text=True,
+                         env=dict(os.environ))
+    got = []
+    for line in out.stdout.splitlines():
+        cells = [c.strip() for c in line.strip().split(' | ')]
+        if line.startswith('  ') and len(cells) == 6 and cells[0] == section:
+            got.append(cells)
+    return got
+
+
+def compare(base, only, quick):
+    """Run the sections for ``base`` and this checkout alternately; print both, and ratios."""
+    trees = {'before': pathlib.Path(base).resolve(), 'after': ROOT}
+    sections = [s.strip() for s in only.split(',') if s.strip()]
+    print(f'# side by side: before = {trees["before"]}, after = {ROOT}')
+    print(f'load average at start: {" ".join(f"{v:.2f}" for v in os.getloadavg())}')
+    started = time.monotonic()
+    table = []
+    for k, section in enumerate(sections):
+        order = ('before', 'after') if k % 2 == 0 else ('after', 'before')
+        got = {name: _section_rows(trees[name], section, quick) for name in order}
+        for b, a in zip(got['before'], got['after']):
+            try:
+                ratio = _fmt(float(a[3]) / float(b[3]))
+            except ValueError:
+                ratio = ''
+            table.append((section, a[1], b[2], b[3], a[2], a[3], ratio, a[5]))
+            print('  ' + ' | '.join(table[-1]), flush=True)
+    print()
+    print('| section | measure | ratio before | before | ratio after | after | after / before '
+          '| notes (after) |')
+    print('|---|---|---|---|---|---|---|---|')
+    for cells in table:
+        print('| ' + ' | '.join(c.replace('|', '/') for c in cells) + ' |')
+    print(f'\nload average at end: {" ".join(f"{v:.2f}" for v in os.getloadavg())}; '
+          f'took {time.monotonic() - started:.0f} s')
+    return 0
+
+
 def main(argv=None):
     """Run the benchmarks; print the table."""
     argv = sys.argv[1:] if argv is None else argv
@@ -647,7 +707,16 @@ def main(argv=None):
     parser.add_argument('--quick', action='store_true', help='short runs (under 2 minutes)')
     parser.add_argument('--only', default=','.join(SECTIONS),
                         help='comma-separated sections: ' + ', '.join(SECTIONS))
+    parser.add_argument('--compare', metavar='DIR',
+                        help='another checkout (built the same way): run each section for it '
+                        'and for this one, alternating, and print both and their ratio')
+    parser.add_argument('--lib', help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.lib:
+        global LIB
+        LIB = pathlib.Path(args.lib)
+    if args.compare:
+        return compare(args.compare, args.only, args.quick)
     only = [s.strip() for s in args.only.split(',') if s.strip()]
     MODE[0] = 'quick' if args.quick else 'full'
     unknown = [s for s in only if s not in SECTIONS]
