@@ -29,8 +29,11 @@ Sections (``--only`` takes their names):
     sensor and controller on ``trigger`` timer and event, against a raw
     rclpy ping-pong between two processes (one-way = round trip / 2).
 ``plants``
-    Plants at 100 Hz with 0 slips, one per process (and, when ``plant_host``
-    is installed, many per process), with the CPU per plant.
+    Plants at 100 Hz with 0 slips, one per process (and ``hosts``), with the
+    CPU per plant.
+``hosts``
+    Tank plants at 100 Hz with 0 slips, many in one ``plant_host``, each
+    one's ``state`` and the diagnostics subscribed, the value topics not.
 ``clock``
     Lockstep real-time factor of each scenario: ``scripts/bench_clock.py``
     when present, else ``n/a: no clock yet``.
@@ -529,6 +532,12 @@ def bench_plants(quick, diag):
         n, cpu = best
         row('plants', 'plants per core at 100 Hz, one per process', 1.0 / cpu, None,
             note=f'{n} ran with 0 slips over {seconds:g} s; {cpu * 100:.1f} % of a core each')
+    bench_hosts(quick, diag)
+
+
+def bench_hosts(quick, diag):
+    """Tank plants at 100 Hz with 0 slips, many in one ``plant_host``."""
+    seconds = 3.0 if quick else 30.0
     host = LIB / 'plant_host'
     if not host.exists():
         row('plants', 'plants per core at 100 Hz, many per process', 'n/a', None,
@@ -646,7 +655,7 @@ def _ping(seconds):
     return 0
 
 
-SECTIONS = ('offline', 'cpu', 'rate', 'latency', 'plants', 'clock')
+SECTIONS = ('offline', 'cpu', 'rate', 'latency', 'plants', 'hosts', 'clock')
 
 
 def _section_rows(tree, section, quick):
@@ -735,7 +744,7 @@ def main(argv=None):
           '(other work on the machine makes the figures noisy)')
     print(f'command: scripts/bench.sh {" ".join(argv)}'.rstrip())
     print(flush=True)
-    diag = _Diagnostics() if {'cpu', 'rate', 'plants'} & set(only) else None
+    diag = _Diagnostics() if {'cpu', 'rate', 'plants', 'hosts'} & set(only) else None
     try:
         if 'offline' in only:
             bench_offline(args.quick)
@@ -748,6 +757,8 @@ def main(argv=None):
             bench_latency(args.quick)
         if 'plants' in only:
             bench_plants(args.quick, diag)
+        elif 'hosts' in only:
+            bench_hosts(args.quick, diag)
         if 'clock' in only:
             bench_clock(args.quick)
     finally:

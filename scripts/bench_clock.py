@@ -69,15 +69,16 @@ extra = {'controller_command': f'{sys.executable} {pid}'} if external else {}
 trace, health = online.run(load_scenario('aircraft_pitch', duration=duration),
                            clock='lockstep', **extra)
 print(json.dumps({'rate': health.sim_time / health.wall_time, 'healthy': health.healthy,
-                  'hops': trace.extra.get('hops') or {}}))
+                  'hops': trace.extra.get('hops') or {}, 'module': online.__file__}))
 """
 
 
 def _child_lockstep(tree, duration, external):
     """Run one lockstep loop of checkout ``tree`` in a child process; return its JSON."""
     pid = pathlib.Path(tree) / 'test' / 'external_pid.py'
+    # From a directory without a dynsim_ros package: python -c puts the current one first.
     script = (f'source {shlex.quote(str(pathlib.Path(tree) / "scripts" / "env.sh"))} '
-              f'>/dev/null && exec python3 -c {shlex.quote(_CHILD)} {duration} '
+              f'>/dev/null && cd / && exec python3 -c {shlex.quote(_CHILD)} {duration} '
               f'{int(external)} {shlex.quote(str(pid))}')
     out = subprocess.run(['bash', '-c', script], capture_output=True, text=True,
                          env=dict(os.environ), timeout=600)
@@ -102,6 +103,7 @@ def compare(base, duration, rounds):
                 got = _child_lockstep(trees[name], duration, external)
                 rates[name].append(got['rate'])
                 hops = ', '.join(f'{h} {1e3 * v:.2f}' for h, v in got.get('hops', {}).items())
+                assert got.get('module', str(trees[name])).startswith(str(trees[name])), got
                 print(f'  {what}, {name}: {got["rate"]:.2f} x real time'
                       + ('' if got['healthy'] else f' NOT healthy {got.get("error", "")}')
                       + (f' (hops [ms]: {hops})' if hops else ''), flush=True)

@@ -141,7 +141,15 @@ class Monitor(LoopRecords, Node):
                          durability=DurabilityPolicy.VOLATILE)
         types = {'std_msgs/msg/Float64': Float64, 'sensor_msgs/msg/JointState': JointState,
                  'diagnostic_msgs/msg/DiagnosticArray': DiagnosticArray}
+        # The controlled output's own topic when the state messages carry it: the trace
+        # takes it from those (online._trace), so in lockstep it is not taken twice.
+        redundant = (f'{scenario.namespace}/{scenario.controlled_output}'
+                     if lockstep and recorder is None
+                     and scenario.controlled_output in scenario.plant_model().state_names
+                     else None)
         for topic, (type_name, callback) in self.handlers().items():
+            if topic == redundant:
+                continue
             counted = lockstep and topic != '/diagnostics'
             if recorder is not None:
                 recorder.add(topic, type_name)
