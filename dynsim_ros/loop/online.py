@@ -60,8 +60,10 @@ QUIET_TIMEOUT = 3.0
 #: The same with an external controller, once the runner sees it matched: its links to our
 #: sensor and plant are between other processes, invisible here (doc/clock.md) [s].
 EXTERNAL_SETTLE_TIME = 2.0
-#: Lockstep: run our nodes in one process (:data:`HOST`).
-HOSTED = os.environ.get('DYNSIM_LOCKSTEP_HOSTED', '1') == '1'
+#: Lockstep: run our nodes in one process (:data:`HOST`) with ``DYNSIM_LOCKSTEP_HOSTED=1``.
+#: Off by default: it costs less CPU per tick, but on a machine shared with other work one
+#: process gets less CPU than several, and measured slower there (BENCHMARKS.md).
+HOSTED = os.environ.get('DYNSIM_LOCKSTEP_HOSTED', '0') == '1'
 #: Name of the user's controller process in the run's health and logs.
 USER_CONTROLLER = 'user controller'
 
