@@ -669,7 +669,7 @@ def _section_rows(tree, section, quick):
     got = []
     for line in out.stdout.splitlines():
         cells = [c.strip() for c in line.strip().split(' | ')]
-        if line.startswith('  ') and len(cells) == 6 and cells[0] == section:
+        if line.startswith('  ') and len(cells) == 6 and cells[0] in SECTIONS:
             got.append(cells)
     return got
 
@@ -685,22 +685,32 @@ def compare(base, only, quick):
     for k, section in enumerate(sections):
         order = ('before', 'after') if k % 2 == 0 else ('after', 'before')
         got = {name: _section_rows(trees[name], section, quick) for name in order}
-        for b, a in zip(got['before'], got['after']):
+        before = {cells[1]: cells for cells in got['before']}
+        after = {cells[1]: cells for cells in got['after']}
+        blank = ('',) * 6
+        for what in list(before) + [w for w in after if w not in before]:
+            b, a = before.get(what, blank), after.get(what, blank)
             try:
                 ratio = _fmt(float(a[3]) / float(b[3]))
             except ValueError:
                 ratio = ''
-            table.append((section, a[1], b[2], b[3], a[2], a[3], ratio, a[5]))
+            note = a[5] if a[5] == b[5] or not b[5] else f'before: {b[5]}; after: {a[5]}'
+            table.append((section, what, b[2], b[3], a[2], a[3], ratio, note))
             print('  ' + ' | '.join(table[-1]), flush=True)
+    _table(('section', 'measure', 'ratio before', 'before', 'ratio after', 'after',
+            'after / before', 'notes'), table, started)
+    return 0
+
+
+def _table(header, cells_of_rows, started):
+    """Print the result table in Markdown, then the load and the run's wall time."""
     print()
-    print('| section | measure | ratio before | before | ratio after | after | after / before '
-          '| notes (after) |')
-    print('|---|---|---|---|---|---|---|---|')
-    for cells in table:
+    print('| ' + ' | '.join(header) + ' |')
+    print('|' + '---|' * len(header))
+    for cells in cells_of_rows:
         print('| ' + ' | '.join(c.replace('|', '/') for c in cells) + ' |')
     print(f'\nload average at end: {" ".join(f"{v:.2f}" for v in os.getloadavg())}; '
           f'took {time.monotonic() - started:.0f} s')
-    return 0
 
 
 def main(argv=None):
@@ -764,13 +774,8 @@ def main(argv=None):
     finally:
         if diag is not None:
             diag.close()
-    print()
-    print('| section | measure | ratio | dynsim_ros | reference | notes |')
-    print('|---|---|---|---|---|---|')
-    for cells in rows:
-        print('| ' + ' | '.join(c.replace('|', '/') for c in cells) + ' |')
-    print(f'\nload average at end: {" ".join(f"{v:.2f}" for v in os.getloadavg())}; '
-          f'took {time.monotonic() - started:.0f} s')
+    _table(('section', 'measure', 'ratio', 'dynsim_ros', 'reference', 'notes'), rows,
+           started)
     return 0
 
 

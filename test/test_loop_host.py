@@ -48,15 +48,10 @@ def test_plant_and_sensor_in_one_process(tmp_path):
         executor.shutdown(timeout_sec=0.0)
         node.destroy_node()
         rclpy.shutdown()
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-        try:
-            _, err = proc.communicate(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            _, err = proc.communicate()
-    assert proc.returncode == 0, err
-    assert 'Traceback' not in err
+        exited_early = proc.poll() is not None
+        proc.send_signal(signal.SIGINT)
+        status, err = proc.wait(15), proc.stderr.read()
+    assert not exited_early and status == 0 and 'Traceback' not in err, err
 
 
 @pytest.mark.parametrize('args, words', [

@@ -24,7 +24,7 @@ from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, publisher, subs
 from dynsim_ros.nodes.on_demand import publish_value
 from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.diagnostics import input_key, NOT_AVAILABLE, PLANT, PlantKeys
-from dynsim_ros.runtime.frame_guard import advance_guarded, outputs_guarded
+from dynsim_ros.runtime.frame_guard import advance_guarded, all_finite, outputs_guarded
 from dynsim_ros.runtime.input_stream import InputStream
 from dynsim_ros.runtime.plant_health import (
     assess, FAULT, FINISHED, PAUSED, RUNNING, WAITING)
@@ -466,7 +466,7 @@ class PlantNode(Node):
             self._set_fault(f'the model failed at t = {sim.t:.6g} s: {err}')
             return
         self._warn_refused(refused)
-        if not (np.all(np.isfinite(y)) and np.all(np.isfinite(dx))):
+        if not all_finite(y, dx):
             self._set_fault(f'the outputs or derivative are not finite at t = {sim.t:.6g} s '
                             f'(frame {n}): ' + self._format(self._outputs, y) + '; '
                             + self._format(self._states, dx))

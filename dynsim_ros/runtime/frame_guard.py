@@ -13,12 +13,14 @@ result is still not finite (the model diverges on its own, or its
 parameters overflow with any input) does the plant enter its fault state.
 """
 
+import math
+
 import numpy as np
 
 
-def _finite(*arrays):
-    """Return whether every value of every array is finite."""
-    return all(np.all(np.isfinite(a)) for a in arrays)
+def all_finite(*arrays) -> bool:
+    """Return whether every value of every array is finite (per frame: plain floats, fast)."""
+    return all(all(map(math.isfinite, np.ravel(a).tolist())) for a in arrays)
 
 
 def _refuse_differing(inputs, until, used, good):
@@ -69,7 +71,7 @@ def advance_guarded(sim, inputs, t0, h_ns, good, actuators=_as_is):
     with np.errstate(all='ignore'):
         sim.advance(lambda c: actuators(inputs.sample(t0 + round(c * h_ns)),
                                         t0 + round(c * h_ns)))
-        if _finite(sim.x):
+        if all_finite(sim.x):
             return True, []
         refused = []
         for t in times:
@@ -79,7 +81,7 @@ def advance_guarded(sim, inputs, t0, h_ns, good, actuators=_as_is):
         sim.restore(snapshot)
         sim.advance(lambda c: actuators(inputs.sample(t0 + round(c * h_ns)),
                                         t0 + round(c * h_ns)))
-        return _finite(sim.x), refused
+        return all_finite(sim.x), refused
 
 
 def outputs_guarded(sim, inputs, t, good, actuators=_as_is):
@@ -97,7 +99,7 @@ def outputs_guarded(sim, inputs, t, good, actuators=_as_is):
         raw = inputs.sample(t)
         u = actuators(raw, t)
         y, dx = sim.outputs(u), sim.derivative(u)
-        if _finite(y, dx):
+        if all_finite(y, dx):
             return u, y, dx, []
         refused = _refuse_differing(inputs, t, raw, good)
         if refused:
