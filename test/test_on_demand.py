@@ -48,7 +48,7 @@ def _count_publish(pub):
 
 @pytest.fixture
 def unread():
-    """A tank plant under the test clock whose value topics nobody subscribes."""
+    """Return a tank plant under the test clock whose value topics nobody subscribes."""
     harness = Harness('tank', {'diagnostics_period': 0.2})
     values = harness._subs[2:]
     for sub in values:
@@ -67,7 +67,7 @@ def test_unread_values_are_not_published_state_and_diagnostics_are(unread):
     assert calls, 'the tank has value topics'
     for k in range(20):
         unread.frame(T0 + k * H)
-    assert {name: len(c) for name, c in calls.items()} == {name: 0 for name in calls}
+    assert {name: len(c) for name, c in calls.items()} == dict.fromkeys(calls, 0)
     assert unread.stamps()[-20:] == [T0 + k * H for k in range(20)]
     before = len(unread.diagnostics)
     unread.spin_until(lambda: len(unread.diagnostics) >= before + 2, timeout=5.0,
