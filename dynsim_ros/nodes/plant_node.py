@@ -21,9 +21,10 @@ from dynsim_ros.nodes.common import (
     WARN_PERIOD)
 from dynsim_ros.nodes.diagnostics import StatusPublisher
 from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, publisher, subscription
+from dynsim_ros.nodes.on_demand import publish_value
 from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.diagnostics import input_key, NOT_AVAILABLE, PLANT, PlantKeys
-from dynsim_ros.runtime.frame_guard import advance_guarded, outputs_guarded
+from dynsim_ros.runtime.frame_guard import advance_guarded, all_finite, outputs_guarded
 from dynsim_ros.runtime.input_stream import InputStream
 from dynsim_ros.runtime.plant_health import (
     assess, FAULT, FINISHED, PAUSED, RUNNING, WAITING)
@@ -165,6 +166,10 @@ class PlantNode(Node):
                 JumpThreshold(min_forward=Duration(nanoseconds=1),
                               min_backward=Duration(nanoseconds=-1), on_clock_change=True),
                 post_callback=lambda jump: self._wake.trigger())
+        # No guard condition (real time, or lockstep): rclpy's events executor can serve
+        # the node (run_nodes), which keeps the timers in C++ and builds no wait set per
+        # wake-up: most of a frame's CPU at 100 Hz.
+        self.events_executor_ok = self._wake is None
         self._log_start()
 
     @property
@@ -461,7 +466,7 @@ class PlantNode(Node):
             self._set_fault(f'the model failed at t = {sim.t:.6g} s: {err}')
             return
         self._warn_refused(refused)
-        if not (np.all(np.isfinite(y)) and np.all(np.isfinite(dx))):
+        if not all_finite(y, dx):
             self._set_fault(f'the outputs or derivative are not finite at t = {sim.t:.6g} s '
                             f'(frame {n}): ' + self._format(self._outputs, y) + '; '
                             + self._format(self._states, dx))
@@ -475,7 +480,8 @@ class PlantNode(Node):
         values = dict(zip(self._states, sim.x))
         values.update(zip(self._outputs, y))
         for name in self._topics:
-            self._value_pubs[name].publish(Float64(data=float(values[name])))
+            # A value topic nobody reads costs nothing (``state`` always goes out).
+            publish_value(self._value_pubs[name], float(values[name]))
         # Last, so that a state message means the whole frame is out (lockstep counts it).
         self._state_pub.publish(msg)
 
