@@ -10,23 +10,21 @@ from setuptools import find_packages, setup
 # read from the source tree, so adding a plant needs no line here.
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from dynsim_ros.models import MODELS  # noqa: E402, I100
+from dynsim_ros.nodes.entry import MAINS  # noqa: E402
 from dynsim_ros.settings.plant import executable  # noqa: E402
 
 package_name = 'dynsim_ros'
 
+# The node executables (and record) start in dynsim_ros.nodes.entry, which installs the
+# stop-signal handlers before the heavy imports (doc/scenario.md, "Stopping").
 console_scripts = [
     'simulate = dynsim_ros.cli.simulate:main',
-    'sensor = dynsim_ros.nodes.sensor_node:main',
-    'controller = dynsim_ros.nodes.controller_node:main',
     'loop = dynsim_ros.cli.loop:main',
-    'record = dynsim_ros.cli.record:main',
     'report = dynsim_ros.cli.report:main',
-    'signal = dynsim_ros.nodes.signal_node:main',
     'advise = dynsim_ros.cli.advise:main',
-    'plant_host = dynsim_ros.nodes.plant_host:main',
-    'clock = dynsim_ros.nodes.clock_node:main',
 ] + [
-    f'{executable(plant)} = dynsim_ros.nodes.plant_node:main_{plant}' for plant in MODELS
+    f'{name} = dynsim_ros.nodes.entry:main_{name}'
+    for name in list(MAINS) + [executable(plant) for plant in MODELS]
 ]
 
 setup(

@@ -55,6 +55,25 @@ def _allocate():
                             f'every {LOCK.format("<id>")} is held')
 
 
+def spare_domains(count):
+    """
+    Return ``count`` more free domains for this run: a list of ``(domain, lock)``.
+
+    For tests that run several ROS systems at once, each in a domain of its
+    own; close each lock (``lock.close()``) when done with the domain.
+    """
+    taken = []
+    for domain in DOMAINS:
+        lock = _take(domain)
+        if lock is not None:
+            taken.append((domain, lock))
+            if len(taken) == count:
+                return taken
+    for _, lock in taken:
+        lock.close()
+    pytest.fail(f'fewer than {count} free ROS domains in {DOMAINS.start}..{DOMAINS.stop - 1}')
+
+
 # Every test run (and the nodes it starts) talks in a domain of its own,
 # held until the process ends, and discovers only on this machine.
 DOMAIN, _DOMAIN_LOCK = _allocate()

@@ -61,6 +61,7 @@ from dynsim_ros.loop.evaluation import evaluate, EvaluationError
 from dynsim_ros.loop.report import format_report, format_summary
 from dynsim_ros.loop.scenario import (
     FAULT_SCENARIO_NAMES, is_scenario_file, load, scenario_name, SCENARIO_NAMES, ScenarioError)
+from dynsim_ros.nodes import stop as stop_signals
 from dynsim_ros.settings.clock import RTF_MAX, RTF_MIN
 from dynsim_ros.settings.params import ParameterError
 
@@ -237,8 +238,15 @@ def _writable(path, option, p):
                 'exist')
 
 
-def _terminate(signum, frame):
-    """Turn SIGTERM into KeyboardInterrupt."""
+def _interrupt(signum, frame):
+    """
+    SIGINT or SIGTERM: raise KeyboardInterrupt once.
+
+    Further stop signals are ignored from then on, so that none interrupts
+    the stop of the nodes and the end of a recording.
+    """
+    for sig in stop_signals.SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
     raise KeyboardInterrupt
 
 
@@ -278,7 +286,8 @@ def main(argv=None):
             p.error(f'--record: {err}')
     status, rows, runs = OK, [], []
     # SIGTERM ends a run as Ctrl-C does: the nodes are stopped and a recording finished.
-    signal.signal(signal.SIGTERM, _terminate)
+    for sig in stop_signals.SIGNALS:
+        signal.signal(sig, _interrupt)
     try:
         for name in names:
             code, health, spec, run = _run_one(name, args, several)

@@ -9,11 +9,10 @@ SIGINT or SIGTERM finishes the bag (exit 0); a bad argument is one
 ``record: error:`` line and exit status 2.  Manual: ``doc/recording.md``.
 """
 
-import signal
 import sys
-import threading
 
 from dynsim_ros.cli.common import OneLineParser
+from dynsim_ros.nodes import stop as stop_signals
 from dynsim_ros.recording.bag import BagError, BagWriter
 from dynsim_ros.recording.runinfo import software
 
@@ -68,14 +67,21 @@ def main(argv=None):
         writer = BagWriter(args.output)
     except BagError as err:
         p.error(str(err))
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    stop, owned = stop_signals.handlers()
+    try:
+        return _record(args, argv, writer, stop)
+    finally:
+        if owned:
+            stop.restore()
+
+
+def _record(args, argv, writer, stop):
+    """Record until a stop signal (:mod:`dynsim_ros.nodes.stop`); return the status."""
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
-    from dynsim_ros.nodes.common import shutdown
+    from dynsim_ros.nodes.common import shutdown, STOP_LATENCY
     from dynsim_ros.recording.recorder import Recorder
     context = Context()
     rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
@@ -88,11 +94,13 @@ def main(argv=None):
         executor.add_node(recorder)
         print(f'{PROG}: recording into {writer.path} (SIGINT or SIGTERM stops)',
               file=sys.stderr, flush=True)
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=0.1)
+        while not stop.requested:
+            executor.spin_once(timeout_sec=STOP_LATENCY)
+        stop.ignore()
         executor.shutdown(timeout_sec=1.0)
         recorder.destroy_node()
     finally:
+        stop.ignore()
         writer.close()
         shutdown(context)
     counts = writer.counts()

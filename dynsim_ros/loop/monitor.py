@@ -25,6 +25,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -252,7 +253,9 @@ class MonitorThread:
     def __init__(self, scenario, origin, writer=None, sim_time=False, lockstep=False,
                  extra=None):
         self.context = Context()
-        rclpy.init(args=[], context=self.context)
+        # No rclpy signal handlers: they would shut this context down under the
+        # runner, which needs it to stop the nodes; the runner handles the signals.
+        rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.recorder = None
         if writer is not None:
             from dynsim_ros.recording.recorder import Recorder

@@ -16,6 +16,7 @@ import os
 import re
 import sys
 
+from dynsim_ros.nodes import stop as stop_signals
 from dynsim_ros.settings.paramfile import ParamFileError, read_blocks, read_yaml
 from dynsim_ros.settings.params import ParameterError
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -23,9 +24,14 @@ from rcl_interfaces.msg import ParameterType, SetParametersResult
 import rclpy
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 #: Shortest interval between two repeated warnings of one kind [s].
 WARN_PERIOD = 5.0
+
+#: Longest time from a stop signal to the start of the teardown [s] (the executor's
+#: wait timeout), and the longest wait for callbacks at the teardown.
+STOP_LATENCY = 0.1
 
 _ROS_TYPES = {
     'float': ParameterType.PARAMETER_DOUBLE, 'int': ParameterType.PARAMETER_INTEGER,
@@ -266,6 +272,13 @@ def run_nodes(factory, args=None, executor_class=None):
     """
     Run several nodes on one executor until Ctrl-C, SIGTERM or shutdown.
 
+    SIGINT and SIGTERM only request a stop (:mod:`dynsim_ros.nodes.stop`;
+    rclpy's own handlers are off): the executor finishes the callback it is
+    in, the loop ends, and the nodes are destroyed and the context shut down
+    outside any callback, with further signals ignored.  A signal at any
+    moment gives status 0 (:mod:`dynsim_ros.nodes.entry` installs the
+    handlers before the heavy imports).
+
     Parameters
     ----------
     factory : callable
@@ -285,67 +298,69 @@ def run_nodes(factory, args=None, executor_class=None):
         0 after a clean stop, 2 when the configuration was refused.
 
     """
+    stop, owned = stop_signals.handlers()
+    try:
+        return _run_nodes(factory, args, executor_class, stop)
+    finally:
+        if owned:
+            stop.restore()
+
+
+def _run_nodes(factory, args, executor_class, stop):
+    """Run the nodes (see :func:`run_nodes`) with the stop handlers ``stop``."""
     prog = os.path.basename(sys.argv[0]) or 'dynsim_ros'
     argv = list(sys.argv if args is None else args)
     problem = _unreadable_params_file(argv)
     if problem is not None:
+        stop.ignore()
         print(f'{prog}: error: {problem}', file=sys.stderr)
         return 2
     try:
-        rclpy.init(args=args)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except RuntimeError as err:
         # rcl refused an argument (a params file it cannot parse, a bad rule).
+        stop.ignore()
         print(f'{prog}: error: {_init_failure(err, argv)}', file=sys.stderr)
         return 2
     nodes = []
     status = 0
-    started = False
-    # The default executor is made while the context surely runs: one whose
-    # construction a SIGINT/SIGTERM interrupts prints rclpy's own traceback at exit.
     executor = None
     try:
-        if executor_class is None:
-            executor = SingleThreadedExecutor()
-        factory(nodes)
-        started = True
-    except (StartupError, ValueError) as err:
-        print(f'{prog}: error: {err}', file=sys.stderr)
-        status = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    try:
-        if started and nodes and rclpy.ok():
-            if executor is None:
-                executor = executor_class(nodes)
-            elif executor_class is None and all(getattr(n, 'events_executor_ok', False)
-                                                for n in nodes):
-                # Lockstep nodes wait on no guard condition and no ROS timer: rclpy's
-                # events executor serves them without building a wait set per callback.
-                from rclpy.experimental import EventsExecutor
-                executor.shutdown()
-                executor = EventsExecutor()
-                executor_class = EventsExecutor
+        try:
+            factory(nodes)
+        except (StartupError, ValueError) as err:
+            print(f'{prog}: error: {err}', file=sys.stderr)
+            status = 2
+        if status == 0 and not stop.requested:
+            executor = _executor(nodes, executor_class)
             for node in nodes:
                 executor.add_node(node)
-            if executor_class is None:
-                executor.spin()
-            else:
-                # spin_once in a loop: the events executor's spin() does not
-                # return when SIGINT shuts the context down.
-                while rclpy.ok():
-                    executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
+            # A timeout, so that a stop request ends the loop within it.
+            while not stop.requested and rclpy.ok():
+                executor.spin_once(timeout_sec=STOP_LATENCY)
+    except ExternalShutdownException:
         pass
-    except RuntimeError:
-        # SIGINT/SIGTERM shut the context down while the executor was
-        # building its wait set (rclpy raises RCLError then): a clean stop.
-        if rclpy.ok():
-            raise
     finally:
+        stop.ignore()
+        if executor is not None:
+            executor.shutdown(timeout_sec=STOP_LATENCY)
+            del executor
         for node in nodes:
             node.destroy_node()
         shutdown(None)
     return status
+
+
+def _executor(nodes, executor_class):
+    """Return the executor that spins ``nodes`` (see :func:`run_nodes`)."""
+    if executor_class is not None:
+        return executor_class(nodes)
+    if nodes and all(getattr(n, 'events_executor_ok', False) for n in nodes):
+        # Lockstep nodes wait on no guard condition and no ROS timer: rclpy's
+        # events executor serves them without building a wait set per callback.
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    return SingleThreadedExecutor()
 
 
 def shutdown(context):
