@@ -60,7 +60,7 @@ SYSTEMS = (
 BATCH, BUSY_BATCH = 5, 1
 
 #: Longest wait for a signalled process to exit [s] (a loaded machine).
-EXIT_TIMEOUT = 30.0
+EXIT_TIMEOUT = 60.0
 
 #: The exit status of an interrupted ``loop`` (documented in doc/loop.md).
 LOOP_INTERRUPTED = 130
@@ -115,8 +115,10 @@ class _Run:
         self.label, self.expected, self.delay, self.signals = label, expected, delay, signals
         self.log = log
         with open(log, 'wb') as out:
+            # A session of its own: what is left of it (loop's nodes) can be killed at the end.
             self.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=out,
-                                         stderr=subprocess.STDOUT, env=env)
+                                         stderr=subprocess.STDOUT, env=env,
+                                         start_new_session=True)
         self.start = None
         self.sent = 0
 
@@ -201,9 +203,11 @@ def _batch(systems, first, directory, fmus, busy):
         problems = [p for p in (run.verdict() for run in runs) if p is not None]
     finally:
         for run in runs:
-            if run.proc.poll() is None:
-                run.proc.kill()
-                run.proc.wait()
+            try:
+                os.killpg(run.proc.pid, signal.SIGKILL)
+            except OSError:
+                pass
+            run.proc.wait()
         if hog is not None:
             hog.kill()
             hog.wait()

@@ -242,12 +242,16 @@ def _interrupt(signum, frame):
     """
     SIGINT or SIGTERM: raise KeyboardInterrupt once.
 
-    Further stop signals are ignored from then on, so that none interrupts
+    Further stop signals do nothing from then on, so that none interrupts
     the stop of the nodes and the end of a recording.
     """
     for sig in stop_signals.SIGNALS:
-        signal.signal(sig, signal.SIG_IGN)
+        signal.signal(sig, _ignore)
     raise KeyboardInterrupt
+
+
+def _ignore(signum, frame):
+    """Handle a stop signal while the run is being stopped: nothing to do."""
 
 
 def main(argv=None):
@@ -285,9 +289,9 @@ def main(argv=None):
         except BagError as err:
             p.error(f'--record: {err}')
     status, rows, runs = OK, [], []
-    # SIGTERM ends a run as Ctrl-C does: the nodes are stopped and a recording finished.
-    for sig in stop_signals.SIGNALS:
-        signal.signal(sig, _interrupt)
+    # SIGTERM ends a run as Ctrl-C does: the nodes are stopped and a recording finished;
+    # a second signal does not interrupt that, and once interrupted the process ignores both.
+    previous = {sig: signal.signal(sig, _interrupt) for sig in stop_signals.SIGNALS}
     try:
         for name in names:
             code, health, spec, run = _run_one(name, args, several)
@@ -295,8 +299,11 @@ def main(argv=None):
             rows.append((name, health, spec))
             runs.append(run)
     except KeyboardInterrupt:
+        stop_signals.ignore()
         print('loop: interrupted', file=sys.stderr)
         return INTERRUPTED
+    for sig, handler in previous.items():
+        signal.signal(sig, handler)
     if len(names) > 1:
         _print(format_summary(rows))
     if args.json:

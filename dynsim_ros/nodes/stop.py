@@ -30,15 +30,33 @@ class StopSignals:
         self.requested = True
 
     def ignore(self):
-        """Ignore further stop signals (the stop is under way)."""
+        """Ignore further stop signals (the stop is under way): :func:`ignore`."""
         self.requested = True
-        for sig in SIGNALS:
-            signal.signal(sig, signal.SIG_IGN)
+        ignore()
 
     def restore(self):
         """Put back the handlers that were there before."""
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
+
+
+def ignore():
+    """
+    Ignore SIGINT and SIGTERM from now on (outside a signal handler; the current ones must not raise).
+
+    CPython prints a traceback ("Signal N ignored due to race condition")
+    for a signal caught but not yet handled when its handler becomes
+    ``SIG_IGN``.  So the signals are blocked first (``pthread_sigmask`` runs
+    the pending handlers, which only note), then ignored (the kernel drops
+    one that came meanwhile), then unblocked.  Python keeps ``SIG_IGN`` to
+    the end of the process, its finalisation included.
+    """
+    signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
+    try:
+        for sig in SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, SIGNALS)
 
 
 _process = None
