@@ -42,14 +42,15 @@ class StopSignals:
 
 def ignore():
     """
-    Ignore SIGINT and SIGTERM from now on (outside a signal handler; the current ones must not raise).
+    Ignore SIGINT and SIGTERM from now on; call it outside a signal handler.
 
-    CPython prints a traceback ("Signal N ignored due to race condition")
-    for a signal caught but not yet handled when its handler becomes
-    ``SIG_IGN``.  So the signals are blocked first (``pthread_sigmask`` runs
-    the pending handlers, which only note), then ignored (the kernel drops
-    one that came meanwhile), then unblocked.  Python keeps ``SIG_IGN`` to
-    the end of the process, its finalisation included.
+    The current handlers must not raise.  CPython prints a traceback
+    ("Signal N ignored due to race condition") for a signal caught but not
+    yet handled when its handler becomes ``SIG_IGN``.  So the signals are
+    blocked first (``pthread_sigmask`` runs the pending handlers, which only
+    note), then ignored (the kernel drops one that came meanwhile), then
+    unblocked.  Python keeps ``SIG_IGN`` to the end of the process, its
+    finalisation included.
     """
     signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
     try:
