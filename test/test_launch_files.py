@@ -122,6 +122,8 @@ def test_use_sim_time_and_params_file_reach_every_node(tmp_path):
     ('controller', 'mine', "controller:='mine' is not allowed: one of builtin, external"),
     ('clock', 'wall', "clock:='wall' is not allowed: one of none, paced, lockstep"),
     ('real_time_factor', '-2', "real_time_factor:='-2' is not allowed: a number > 0"),
+    ('real_time_factor', '2', "real_time_factor:='2' is not allowed with clock:=none: it "
+     'paces clock:=paced only'),
 ])
 def test_bad_arguments_are_one_clear_error(argument, value, message):
     """A value that is not allowed names the argument, the value and what is allowed."""
@@ -135,8 +137,9 @@ def test_bad_arguments_are_one_clear_error(argument, value, message):
 def test_clocked_launch_starts_the_clock_with_the_runners_plan(clock, controller):
     """clock:=paced|lockstep: the clock node first, every node with the loop's clock plan."""
     scenario = load_scenario('table')
-    plan = clocked.plan(scenario, clock=clock, real_time_factor=2.5, controller=controller)
-    nodes = launch_nodes('table', clock=clock, real_time_factor='2.5', controller=controller)
+    rate = 2.5 if clock == 'paced' else 1.0
+    plan = clocked.plan(scenario, clock=clock, real_time_factor=rate, controller=controller)
+    nodes = launch_nodes('table', clock=clock, real_time_factor=str(rate), controller=controller)
     first = nodes[0]
     assert (first['executable'], first['name'], first['namespace']) == ('clock', 'clock', '/')
     (params,) = first['parameters']
@@ -144,7 +147,7 @@ def test_clocked_launch_starts_the_clock_with_the_runners_plan(clock, controller
     assert params.pop('start_paused') is (clock == 'lockstep' and controller == 'external')
     assert params == {k: list(v) if isinstance(v, tuple) else v
                       for k, v in plan.clock_params.items() if k != 'start_paused'}
-    assert params['real_time_factor'] == 2.5 and params['mode'] == clock
+    assert params['real_time_factor'] == rate and params['mode'] == clock
     by_role = {launch.name: launch.role for launch in scenario.nodes()}
     for node in nodes[1:]:
         if node['name'] == SETPOINT_NODE:

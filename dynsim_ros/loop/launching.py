@@ -23,7 +23,8 @@ LAUNCH_ARGUMENTS = (
      "scenario's namespace (a setpoint node publishes the scenario's setpoint profile)"),
     ('clock', 'none', 'none: the system clock; paced or lockstep: start the clock node '
      '(doc/clock.md) and run every node on its time'),
-    ('real_time_factor', '1.0', 'simulated seconds per wall second of a paced clock'),
+    ('real_time_factor', '1.0', 'simulated seconds per wall second of a paced clock '
+     '(clock:=paced only)'),
     ('params_file', '', "extra ROS 2 parameters file applied after the scenario's own "
      '(empty: none)'),
 )
@@ -110,6 +111,11 @@ def launch_nodes(scenario_name, use_sim_time='false', controller='builtin', cloc
     controller = _choice('controller', controller, LAUNCH_CONTROLLERS)
     clock = _choice('clock', clock, LAUNCH_CLOCKS)
     rate = _rate(real_time_factor)
+    if rate != 1.0 and clock != 'paced':
+        # It would change nothing: say so rather than run at another pace than asked.
+        raise ValueError(f'launch argument real_time_factor:={real_time_factor!r} is not '
+                         f'allowed with clock:={clock}: it paces clock:=paced only (lockstep '
+                         'runs as fast as its slowest node, none on the system clock)')
     scenario = load(scenario_name, [params_file] if params_file else ())
     node_params, nodes = {}, []
     external = controller == 'external'
