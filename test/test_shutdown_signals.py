@@ -103,7 +103,8 @@ def _commands(system, directory, fmus, index):
     commands = [(f"{name}/{node['name']}", _argv(node, directory), 0) for node in launch_nodes(
         name, clock=clock, controller=controller, real_time_factor=rate)]
     if name == 'tank' and clock == 'none':
-        commands.append(('record', [installed('record'), '-o', os.path.join(directory, f'bag{index}'),
+        bag = os.path.join(directory, f'bag{index}')
+        commands.append(('record', [installed('record'), '-o', bag,
                                     '--namespace', '/tank', 'level', 'command'], 0))
     return commands
 
