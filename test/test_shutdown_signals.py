@@ -1,11 +1,14 @@
 """
 SIGINT or SIGTERM at any moment ends every node of ours with exit status 0 and no traceback.
 
-The promise holds from the moment the executable's own code runs, seen from
-outside as SIGTERM being caught (``SigCgt`` in ``/proc/PID/status``): the
-moments are counted from then.  Before it, the interpreter itself starts
-(about 0.1 s; Python's defaults hold: a traceback for SIGINT, death for
-SIGTERM), which no Python program can change.
+The promise holds from the moment the executable's own code runs.  The
+moments are counted from when SIGTERM is caught (``SigCgt`` in
+``/proc/PID/status``), and for every fourth node from when it starts to load
+rclpy (``_rclpy_pybind11`` in ``/proc/PID/maps``), which our entry point
+does after installing the handlers: those are signalled while importing.
+Before our code, the interpreter itself starts (about 0.1 s; Python's
+defaults hold: a traceback for SIGINT, death for SIGTERM), which no Python
+program can change.
 
 Whole systems run as a launch file starts them (the recipe of
 :func:`dynsim_ros.loop.launching.launch_nodes`: clock none, paced and
@@ -36,6 +39,9 @@ import yaml
 #: Moments after exec to signal at [s]: spread from the first imports to the running loop.
 DELAYS = (0.0, 0.03, 0.08, 0.15, 0.25, 0.35, 0.5, 0.65, 0.8, 1.0, 1.2, 1.4, 1.7, 2.0,
           2.4, 2.8, 3.2, 3.6, 4.0, 4.5)
+
+#: Moments after the start of rclpy's import [s], for a quarter of the nodes: importing.
+IMPORT_DELAYS = (0.0, 0.02, 0.05, 0.1, 0.2)
 
 #: Systems: (scenario, clock, controller, real_time_factor); 'hosts' is plant_host and
 #: the plants that no scenario uses.
@@ -112,9 +118,9 @@ def _commands(system, directory, fmus, index):
 class _Run:
     """One process, the signal it gets and when."""
 
-    def __init__(self, label, argv, expected, env, delay, signals, log):
+    def __init__(self, label, argv, expected, env, delay, signals, log, importing=False):
         self.label, self.expected, self.delay, self.signals = label, expected, delay, signals
-        self.log = log
+        self.log, self.importing = log, importing
         with open(log, 'wb') as out:
             # A session of its own: what is left of it (loop's nodes) can be killed at the end.
             self.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=out,
@@ -134,10 +140,18 @@ class _Run:
             pass
         return self.proc.poll() is not None
 
+    def _importing(self):
+        """Return whether the process is loading rclpy (our entry point has run)."""
+        try:
+            with open(f'/proc/{self.proc.pid}/maps', 'rb') as maps:
+                return b'_rclpy_pybind11' in maps.read()
+        except OSError:
+            return self.proc.poll() is not None
+
     def due(self, now):
         """Send the signals that are due; return whether any is still to come."""
         if self.start is None:
-            if not self._handling():
+            if not (self._importing() if self.importing else self._handling()):
                 return True
             self.start = now
         while self.sent < len(self.signals):
@@ -160,7 +174,8 @@ class _Run:
         with open(self.log, errors='replace') as log:
             text = log.read()
         names = '+'.join(signal.Signals(s).name for s, _ in self.signals)
-        where = f'{self.label} ({names} at {self.delay:.2f} s): '
+        anchor = 'rclpy loading' if self.importing else 'the handlers'
+        where = f'{self.label} ({names} {self.delay:.2f} s after {anchor}): '
         if status != self.expected:
             return f'{where}exit {status}, expected {self.expected}\n{text[-1500:]}'
         for bad in ('Traceback', 'terminate called', 'Aborted'):
@@ -191,10 +206,13 @@ def _batch(systems, first, directory, fmus, busy):
                        ROS_LOG_DIR=directory)
             for label, argv, expected in _commands(system, directory, fmus, index):
                 delay = DELAYS[(index * 7) % len(DELAYS)]
+                importing = label != 'loop' and index % 8 in (1, 6)  # SIGTERM, SIGINT
+                if importing:
+                    delay = IMPORT_DELAYS[index % len(IMPORT_DELAYS)]
                 if label == 'loop':
                     delay = 1.5 + index % 4
                 runs.append(_Run(label, argv, expected, env, delay, _signals(index),
-                                 os.path.join(directory, f'run{index}.log')))
+                                 os.path.join(directory, f'run{index}.log'), importing))
                 index += 1
         pending = list(runs)
         while pending:
