@@ -10,7 +10,8 @@ itself, in a ROS domain of its own, several at once.  With
 (``/clock/pause`` false) once the controller's publisher is discovered.
 A probe in the same domain then checks that every node is in the graph and
 that the loop runs: the plant's ``state`` frames keep coming, measurements
-and commands arrive; that their
+and commands arrive (in lockstep the frames alone: a lockstep plant makes
+none without the command of the instant); that their
 stamps are on the time the arguments promise (the system clock; the
 simulated time of our clock node, which starts at 0; or, with
 ``use_sim_time:=true clock:=none``, the ``/clock`` that something else
@@ -41,12 +42,9 @@ from dynsim_ros.loop.launching import launch_nodes, paused_launch
 from dynsim_ros.loop.scenario import load_scenario
 import pytest
 from rcl_interfaces.srv import GetParameters
-import rclpy
 from rclpy.clock import Clock as RclClock, ClockType
-from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.qos import qos_profile_sensor_data
-from rclpy.signals import SignalHandlerOptions
+from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data
+import ros_probe
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -87,33 +85,23 @@ def _seconds(stamp):
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-class Probe:
-    """An rclpy node in a launch's domain: the plant's frames, the commands, service calls."""
+class Probe(ros_probe.Probe):
+    """A probe in a launch's domain: the plant's frames, measurements, commands."""
 
-    def __init__(self, domain, namespace):
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('launch_probe', namespace=namespace,
-                                      context=self.context)
+    def __init__(self, domain, namespace, lockstep):
+        super().__init__('launch_probe', namespace, domain)
         self.stamps, self.commands, self.measurements = [], [], []
         self.node.create_subscription(JointState, 'state',
                                       lambda m: self.stamps.append(_seconds(m.header.stamp)),
                                       qos_profile_sensor_data)
-        # Best effort: a lockstep producer waits for no acknowledgement of ours.
+        if lockstep:
+            # A lockstep plant makes no frame without the command of the instant, itself
+            # made from the measurement: its frames are the proof.  (A best-effort reader
+            # of measurement or command stalled the lockstep loop in 2 of 5 runs here.)
+            return
         for topic, got in (('command', self.commands), ('measurement', self.measurements)):
             self.node.create_subscription(Float64, topic, lambda m, got=got: got.append(m.data),
                                           qos_profile_sensor_data)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self):
-        try:
-            self.executor.spin()
-        except ExternalShutdownException:
-            pass
 
     def publish_clock(self):
         """Publish ``/clock`` from :data:`PROBE_CLOCK` on, 10 ms per 10 ms (a simulator)."""
@@ -126,34 +114,11 @@ class Probe:
             pub.publish(Clock(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
         self.node.create_timer(0.01, tick, clock=RclClock(clock_type=ClockType.STEADY_TIME))
 
-    def call(self, srv_type, name, request, timeout=30.0):
-        """Call a service (waiting for it); return the response."""
-        client = self.node.create_client(srv_type, name)
-        assert client.wait_for_service(timeout_sec=timeout), f'no service {name}'
-        future = client.call_async(request)
-        end = time.monotonic() + timeout
-        while not future.done():
-            assert time.monotonic() < end, f'no answer from {name}'
-            time.sleep(0.01)
-        return future.result()
-
     def parameter(self, node, name):
         """Return one parameter's value of ``node`` (its full name)."""
         value = self.call(GetParameters, f'{node}/get_parameters',
                           GetParameters.Request(names=[name])).values[0]
         return {2: value.integer_value, 3: value.double_value}.get(value.type)
-
-    def nodes(self):
-        """Return the fully qualified names of the nodes in the graph."""
-        return {f"{ns.rstrip('/')}/{name}"
-                for name, ns in self.node.get_node_names_and_namespaces()}
-
-    def close(self):
-        """Stop spinning and shut the context down."""
-        self.executor.shutdown(timeout_sec=1.0)
-        self.thread.join(timeout=2.0)
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 def _wait(condition, timeout, what, procs):
@@ -195,7 +160,7 @@ def _run_case(case, tmp):
                                       stderr=subprocess.STDOUT, env=env)
         procs.append(('ros2 launch', launch))
         sim_time = clock != 'none' or sim == 'true'
-        probe = Probe(domain, plant['namespace'])
+        probe = Probe(domain, plant['namespace'], lockstep=clock == 'lockstep')
         if clock == 'none' and sim == 'true':
             probe.publish_clock()
         if controller == 'external':
@@ -212,13 +177,28 @@ def _run_case(case, tmp):
         _wait(lambda: ours <= probe.nodes(), RUN_TIMEOUT,
               f'every node of the launch ({sorted(ours)})', procs)
         if paused_launch(clock, controller):
-            _wait(lambda: probe.node.count_publishers(f"{plant['namespace']}/command") > 0
-                  and probe.node.count_subscribers(f"{plant['namespace']}/command") > 1,
-                  RUN_TIMEOUT, "the controller's command publisher", procs)
-            time.sleep(1.0)  # the graph settles (doc/scenario.md)
+            # The graph settles (doc/scenario.md): the plant's lockstep subscription of the
+            # controller's (volatile) command has turned volatile, as loop waits for it.
+            # Endpoints are discovered apart from nodes: wait for the plant's and (when it
+            # counts commands) the clock's subscription, each of them volatile.
+            command = f"{plant['namespace']}/command"
+            readers = {(plant['namespace'], plant['name'])}
+            if any(p.startswith(command + ':') for p in nodes[0]['parameters'][0].get(
+                    'participants', ())):
+                readers.add(('/', 'clock'))
+
+            def settled():
+                subs = {(sub.node_namespace, sub.node_name): sub.qos_profile.durability
+                        for sub in probe.node.get_subscriptions_info_by_topic(command)}
+                return probe.node.count_publishers(command) > 0 and all(
+                    subs.get(reader) == DurabilityPolicy.VOLATILE for reader in readers)
+            _wait(settled, RUN_TIMEOUT, f"the plant's {command} subscription to turn volatile",
+                  procs)
+            time.sleep(0.5)
             assert probe.call(SetBool, '/clock/pause', SetBool.Request(data=False)).success
-        _wait(lambda: len(probe.stamps) >= FRAMES and len(probe.commands) >= COMMANDS
-              and len(probe.measurements) >= COMMANDS, RUN_TIMEOUT,
+        _wait(lambda: len(probe.stamps) >= FRAMES and (
+            clock == 'lockstep' or (len(probe.commands) >= COMMANDS
+                                    and len(probe.measurements) >= COMMANDS)), RUN_TIMEOUT,
               f'{FRAMES} plant frames, {COMMANDS} commands and measurements', procs)
         stamps = list(probe.stamps)
         assert stamps[-1] > stamps[0], f'the plant time does not advance: {stamps[:5]}'

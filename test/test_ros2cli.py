@@ -14,7 +14,6 @@ import os
 import re
 import signal
 import subprocess
-import threading
 import time
 
 from conftest import LOADED_CATCH_UP, share
@@ -22,11 +21,8 @@ from dynsim_ros.models import MODELS
 from dynsim_ros.nodes.entry import MAINS
 from dynsim_ros.settings.plant import executable
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import QoSProfile
-from rclpy.signals import SignalHandlerOptions
+import ros_probe
 from rosgraph_msgs.msg import Clock
 
 pytestmark = pytest.mark.ros_tools('ros2')
@@ -72,38 +68,14 @@ class RosRun:
         return status, self.output()
 
 
-class Probe:
-    """An rclpy node of the test: the graph and ``/clock``."""
+class Probe(ros_probe.Probe):
+    """The test's probe: the graph and ``/clock`` (reliable, every tick)."""
 
     def __init__(self):
-        self.context = Context()
-        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('cli_probe', context=self.context)
+        super().__init__('cli_probe')
         self.clock = []
         self.node.create_subscription(Clock, '/clock', lambda m: self.clock.append(
-            m.clock.sec + m.clock.nanosec * 1e-9), QoSProfile(depth=100))  # reliable
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self):
-        try:
-            self.executor.spin()
-        except ExternalShutdownException:
-            pass
-
-    def nodes(self):
-        """Return the fully qualified names of the nodes in the graph."""
-        return {f"{ns.rstrip('/')}/{name}"
-                for name, ns in self.node.get_node_names_and_namespaces()}
-
-    def close(self):
-        """Stop spinning and shut down."""
-        self.executor.shutdown(timeout_sec=1.0)
-        self.thread.join(timeout=2.0)
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
+            m.clock.sec + m.clock.nanosec * 1e-9), QoSProfile(depth=100))
 
 
 def _wait(condition, what, runs=()):

@@ -67,12 +67,8 @@ def main(argv=None):
         writer = BagWriter(args.output)
     except BagError as err:
         p.error(str(err))
-    stop, owned = stop_signals.handlers()
-    try:
+    with stop_signals.handling() as stop:
         return _record(args, argv, writer, stop)
-    finally:
-        if owned:
-            stop.restore()
 
 
 def _record(args, argv, writer, stop):

@@ -298,12 +298,8 @@ def run_nodes(factory, args=None, executor_class=None):
         0 after a clean stop, 2 when the configuration was refused.
 
     """
-    stop, owned = stop_signals.handlers()
-    try:
+    with stop_signals.handling() as stop:
         return _run_nodes(factory, args, executor_class, stop)
-    finally:
-        if owned:
-            stop.restore()
 
 
 def _run_nodes(factory, args, executor_class, stop):

@@ -12,6 +12,7 @@ the teardown.  This module imports nothing heavy: the console scripts
 are imported.
 """
 
+import contextlib
 import signal
 
 #: The signals that stop a node cleanly (exit status 0).
@@ -71,13 +72,19 @@ def install() -> StopSignals:
     return _process
 
 
-def handlers():
+@contextlib.contextmanager
+def handling():
     """
-    Return ``(stop, owned)``: the process's :class:`StopSignals` if installed, else new ones.
+    Give the process's :class:`StopSignals` to a ``with`` block, or new ones.
 
-    ``owned`` is True for new ones, which the caller restores when done (a
-    node run in a process that is not our console script, e.g. a test).
+    New ones (a node run in a process that is not our console script, e.g.
+    a test) are installed for the block and the old handlers put back after.
     """
     if _process is not None:
-        return _process, False
-    return StopSignals(), True
+        yield _process
+        return
+    stop = StopSignals()
+    try:
+        yield stop
+    finally:
+        stop.restore()
