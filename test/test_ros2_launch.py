@@ -79,6 +79,9 @@ PROBE_CLOCK = 1000.0
 CONTROLLERS = {'aircraft_pitch': REPO / 'examples' / 'hil' / 'pitch_controller.py'}
 EXTERNAL_PID = REPO / 'test' / 'external_pid.py'
 
+#: Node name of the external controller: test/external_pid.py's, the example's.
+CONTROLLER_NAMES = ('user_pid', 'pitch_controller')
+
 
 def _seconds(stamp):
     """Return a ``builtin_interfaces/Time`` in seconds."""
@@ -96,8 +99,7 @@ class Probe(ros_probe.Probe):
                                       qos_profile_sensor_data)
         if lockstep:
             # A lockstep plant makes no frame without the command of the instant, itself
-            # made from the measurement: its frames are the proof.  (A best-effort reader
-            # of measurement or command stalled the lockstep loop in 2 of 5 runs here.)
+            # made from the measurement: its frames are the proof.
             return
         for topic, got in (('command', self.commands), ('measurement', self.measurements)):
             self.node.create_subscription(Float64, topic, lambda m, got=got: got.append(m.data),
@@ -190,11 +192,17 @@ def _run_case(case, tmp):
             def settled():
                 subs = {(sub.node_namespace, sub.node_name): sub.qos_profile.durability
                         for sub in probe.node.get_subscriptions_info_by_topic(command)}
+                # ... and the controller's measurement and setpoint subscriptions are known.
+                inputs = [{sub.node_name for sub in probe.node.get_subscriptions_info_by_topic(
+                    f"{plant['namespace']}/{topic}")} - {'launch_probe'}
+                    for topic in ('measurement', 'setpoint')]
                 return probe.node.count_publishers(command) > 0 and all(
-                    subs.get(reader) == DurabilityPolicy.VOLATILE for reader in readers)
-            _wait(settled, RUN_TIMEOUT, f"the plant's {command} subscription to turn volatile",
-                  procs)
-            time.sleep(0.5)
+                    subs.get(reader) == DurabilityPolicy.VOLATILE for reader in readers) and (
+                    CONTROLLER_NAMES[scenario in CONTROLLERS] in set.intersection(*inputs))
+            _wait(settled, RUN_TIMEOUT, "the graph of the controller's topics", procs)
+            # Then a moment for the pairs to match: a measurement sent while the controller's
+            # reader was matching was never acknowledged and stalled the clock (2 of 21 runs).
+            time.sleep(1.0)
             assert probe.call(SetBool, '/clock/pause', SetBool.Request(data=False)).success
         _wait(lambda: len(probe.stamps) >= FRAMES and (
             clock == 'lockstep' or (len(probe.commands) >= COMMANDS
