@@ -109,8 +109,8 @@ def running(probe, tmp_path_factory):
     _wait(lambda: {f'{PLANT_NS}/tank', '/clock'} <= probe.nodes(), 'the plant and the clock',
           runs.values())
     yield runs
-    for run in runs.values():
-        status, output = run.stop()
+    stopped = [run.stop() for run in runs.values()]  # all of them, then judge
+    for status, output in stopped:
         assert status == 0 and 'Traceback' not in output, output
 
 
