@@ -61,6 +61,7 @@ from dynsim_ros.loop.evaluation import evaluate, EvaluationError
 from dynsim_ros.loop.report import format_report, format_summary
 from dynsim_ros.loop.scenario import (
     FAULT_SCENARIO_NAMES, is_scenario_file, load, scenario_name, SCENARIO_NAMES, ScenarioError)
+from dynsim_ros.nodes import stop as stop_signals
 from dynsim_ros.optional import MissingLibrary, require
 from dynsim_ros.settings.clock import RTF_MAX, RTF_MIN
 from dynsim_ros.settings.params import ParameterError
@@ -240,9 +241,20 @@ def _writable(path, option, p):
                 'exist')
 
 
-def _terminate(signum, frame):
-    """Turn SIGTERM into KeyboardInterrupt."""
+def _interrupt(signum, frame):
+    """
+    SIGINT or SIGTERM: raise KeyboardInterrupt once.
+
+    Further stop signals do nothing from then on, so that none interrupts
+    the stop of the nodes and the end of a recording.
+    """
+    for sig in stop_signals.SIGNALS:
+        signal.signal(sig, _ignore)
     raise KeyboardInterrupt
+
+
+def _ignore(signum, frame):
+    """Handle a stop signal while the run is being stopped: nothing to do."""
 
 
 def main(argv=None):
@@ -291,8 +303,9 @@ def main(argv=None):
         except BagError as err:
             p.error(f'--record: {err}')
     status, rows, runs = OK, [], []
-    # SIGTERM ends a run as Ctrl-C does: the nodes are stopped and a recording finished.
-    signal.signal(signal.SIGTERM, _terminate)
+    # SIGTERM ends a run as Ctrl-C does: the nodes are stopped and a recording finished;
+    # a second signal does not interrupt that, and once interrupted the process ignores both.
+    previous = {sig: signal.signal(sig, _interrupt) for sig in stop_signals.SIGNALS}
     try:
         for name in names:
             code, health, spec, run = _run_one(name, args, several)
@@ -300,8 +313,11 @@ def main(argv=None):
             rows.append((name, health, spec))
             runs.append(run)
     except KeyboardInterrupt:
+        stop_signals.ignore()
         print('loop: interrupted', file=sys.stderr)
         return INTERRUPTED
+    for sig, handler in previous.items():
+        signal.signal(sig, handler)
     if len(names) > 1:
         _print(format_summary(rows))
     if args.json:
