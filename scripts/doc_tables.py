@@ -37,6 +37,7 @@ from dynsim_ros.loop.report import fault_lines, verdict_lines  # noqa: E402
 from dynsim_ros.loop.scenario import (  # noqa: E402
     FAULT_SCENARIO_NAMES, load, SCENARIO_NAMES)
 from dynsim_ros.models import MODELS  # noqa: E402
+from dynsim_ros.nodes.entry import MAINS  # noqa: E402
 from dynsim_ros.numerics.integrators import INTEGRATORS  # noqa: E402
 from dynsim_ros.numerics.policies import POLICIES  # noqa: E402
 from dynsim_ros.settings.params import NO_LIMIT, ParameterError  # noqa: E402
@@ -215,19 +216,20 @@ def _console_scripts():
         if isinstance(node, ast.Assign) and getattr(node.targets[0], 'id', '') == \
                 'console_scripts':
             code = compile(ast.Expression(node.value), 'setup.py', 'eval')
-            return eval(code, {'MODELS': MODELS, 'executable': executable})  # noqa: S307
+            return eval(code, {'MODELS': MODELS, 'executable': executable,  # noqa: S307
+                               'MAINS': MAINS})
     raise RuntimeError('setup.py has no console_scripts list')
 
 
 def executables():
     """Return the executable table: name and what it is (its module's docstring)."""
-    plant_of = {f'main_{plant}': plant for plant in MODELS}
+    plant_of = {executable(plant): plant for plant in MODELS}
     rows = []
     for entry in _console_scripts():
         name, target = (s.strip() for s in entry.split('='))
-        module, function = target.split(':')
-        if function in plant_of:
-            cls = MODELS[plant_of[function]]
+        module = MAINS.get(name, target.split(':')[0])
+        if name in plant_of:
+            cls = MODELS[plant_of[name]]
             what = _first_line(inspect.getmodule(cls).__doc__)
             word = what.split()[0]
             if word[1:].islower() or len(word) == 1:
