@@ -49,11 +49,15 @@ VARIANTS = {
     'no_binary': (None, {}),
     'tank3_me': ('fmi3', {'INTERFACES': ME3}),
     'tank3_cs': ('fmi3', {'INTERFACES': CS}),
+    'clock_start2': ('clock', {'DEFAULT_EXPERIMENT': '<DefaultExperiment startTime="2"/>'}),
+    'clock_start2_cs': ('clock', {'INTERFACES': CS, 'DEFAULT_EXPERIMENT':
+                                  '<DefaultExperiment startTime="2"/>'}),
 }
 
 #: Sources and extra compiler flags of each binary.
 BINARIES = {'plain': (['tank.c'], []), 'time_event': (['tank.c'], ['-DNEXT_EVENT_TIME=1.0']),
             'step_event': (['tank.c'], ['-DSTEP_EVENT_LEVEL=1.25']),
+            'clock': (['tank.c'], ['-DSPILL_IS_TIME']),
             'fmi3': (['tank3.c', 'tank3_stubs.c'], [])}
 
 

@@ -8,7 +8,9 @@
  *
  * Compile-time options (-D):
  *   NEXT_EVENT_TIME=<s>  announce a time event at <s> after initialisation;
- *   STEP_EVENT_LEVEL=<m> ask for event mode after a step that ends above <m>.
+ *   STEP_EVENT_LEVEL=<m> ask for event mode after a step that ends above <m>;
+ *   SPILL_IS_TIME        report the FMU's time as the spill output (a time-dependent
+ *                        output, to see which time the host gives the FMU).
  */
 
 #include <stdlib.h>
@@ -35,7 +37,13 @@ static void set_defaults(Tank *m)
     m->time = 0.0;
 }
 
-static void compute(Tank *m) { tank_compute(m->r); }
+static void compute(Tank *m)
+{
+    tank_compute(m->r);
+#ifdef SPILL_IS_TIME
+    m->r[SPILL] = m->time;
+#endif
+}
 
 static fmi2Status fail(Tank *m, const char *message)
 {
