@@ -502,6 +502,7 @@ class PlantNode(Node):
     def _on_reset(self, request, response):
         """Reset service: initial state, histories cleared, time re-anchored."""
         self._sim.reset()
+        self._actuators.reset()       # the faults stay in force, their history goes
         self._fault = None
         self._finished = False
         self._scheduler.restart(0)
