@@ -124,6 +124,9 @@ def test_two_plants_in_one_host(tmp_path):
     (['boat:/x'], "unknown plant 'boat'"),
     (['table:/x', 'table:x'], 'given twice'),
     (['table:/x', '--ros-args', '-r', '__ns:=/y'], 'rename every node'),
+    (['table:/x', '--ros-args', '-r', '__node:=z'], "'-r __node:=z' would rename every node"),
+    (['table:/x', '--ros-args', '--remap', '__name:=z'], 'rename every node'),
+    (['table:/x', '--ros-args', '-r', 'table:__node:=z'], 'rename every node'),
     (['table:/x', 'tank:/y', '--ros-args', '-p', 'substeps:=0'], '/x/table'),
 ])
 def test_bad_arguments_are_one_error_line(args, words):
