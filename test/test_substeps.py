@@ -65,7 +65,13 @@ def test_exact_substeps_equal_the_finer_step(name):
 
 @pytest.mark.parametrize('name', ['rk3_rt', 'ab2', 'rtam2', 'rk2_midpoint'])
 def test_subframe_samples_at_every_inner_stage(name):
-    """Subframe records the inner stage times; the stages get the samples taken there."""
+    """
+    Subframe asks for the inner stage times, and the stages use the samples taken there.
+
+    The samples are ``sin(3 t)`` at the asked time, so a run must equal the ``exact``
+    policy at the finer step ``H / K``, whose stages read ``sin(3 t)`` at their own
+    times; a stage that used another stage's sample (or the frame start's) would not.
+    """
     taken = []
 
     def sample(n, c):
@@ -78,6 +84,14 @@ def test_subframe_samples_at_every_inner_stage(name):
     for j in range(K):
         for c in stage_times:
             assert (j + c) / K in taken
+    got = _run(make_model('table'), name, make_policy('subframe'), H, FRAMES, sample, K)
+    u = lambda t: np.array([np.sin(3.0 * t), 0.0])  # noqa: E731
+    want = _run(make_model('table'), name, make_policy('exact', u), H / K, FRAMES * K,
+                None)[::K]
+    scale = np.abs(want).max()
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * scale)
+    held = _run(make_model('table'), name, make_policy('hold'), H, FRAMES, sample, K)
+    assert np.abs(held - want).max() > 1e-9 * scale      # the stage samples matter
 
 
 def test_substeps_must_be_a_whole_number():

@@ -15,7 +15,7 @@ from dynsim_ros.nodes.sensor_node import SensorNode
 from dynsim_ros.settings.params import ParameterError
 from dynsim_ros.settings.sensor import all_parameters
 import numpy as np
-from plant_harness import spin_until
+from plant_harness import spin_for, spin_until
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -69,9 +69,9 @@ def _nodes(*nodes):
 
 @pytest.mark.ros
 def test_event_sensor_measures_each_input_sample(ros):
-    """Five inputs give five measurements, each within a loose bound of its input."""
+    """Five inputs give five measurements, each soon after its input, none between."""
     sensor = SensorNode(parameter_overrides=[
-        Parameter('trigger', value='event'), Parameter('sample_time', value=10.0)])
+        Parameter('trigger', value='event'), Parameter('sample_time', value=0.05)])
     executor, driver = _nodes(sensor)
     got = []
     driver.create_subscription(Float64, 'measurement',
@@ -84,9 +84,10 @@ def test_event_sensor_measures_each_input_sample(ros):
             sent.append(time.monotonic())
             pub.publish(Float64(data=float(i)))
             spin_until(executor, lambda: len(got) > i, 10.0, f'measurement {i}')
+            # Ten sample times without input: a leftover 0.05 s timer would measure again.
+            spin_for(executor, 0.5)
         assert [v for _, v in got] == [0.0, 1.0, 2.0, 3.0, 4.0]
-        # A 10 s timer would not have sampled yet: each came from its input (loose bound).
-        assert max(t - s for (t, _), s in zip(got, sent)) < 2.0
+        assert max(t - s for (t, _), s in zip(got, sent)) < 2.0  # each from its input
     finally:
         executor.shutdown(timeout_sec=0.0)
         sensor.destroy_node()
@@ -97,7 +98,7 @@ def test_event_sensor_measures_each_input_sample(ros):
 def test_event_controller_computes_on_each_measurement(ros):
     """A command per measurement, the failsafe before the first, a P law on each."""
     controller = ControllerNode(parameter_overrides=[
-        Parameter('trigger', value='event'), Parameter('sample_time', value=0.5),
+        Parameter('trigger', value='event'), Parameter('sample_time', value=0.05),
         Parameter('kp', value=2.0), Parameter('ki', value=0.0), Parameter('kd', value=0.0),
         Parameter('failsafe_command', value=-7.0), Parameter('initial_setpoint', value=1.0)])
     executor, driver = _nodes(controller)
@@ -116,7 +117,9 @@ def test_event_controller_computes_on_each_measurement(ros):
         for i, y in enumerate((0.0, 0.5, 0.25)):
             pub.publish(Float64(data=y))
             spin_until(executor, lambda: len(computed()) > i, 5.0, f'command {i}')
-        # kp (r - y) for each measurement, in order, none from the 0.5 s timer.
+            # Ten sample times without a measurement: a 0.05 s timer would compute again.
+            spin_for(executor, 0.5)
+        # kp (r - y) for each measurement, in order, none from the timer.
         assert computed() == [2.0, 1.0, 1.5]
     finally:
         executor.shutdown(timeout_sec=0.0)
