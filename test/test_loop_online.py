@@ -60,6 +60,36 @@ def _envelope(scenario, passive=None):
             for t in ('none', 'sample')]
 
 
+#: Largest distance of the online output from the offline envelope, a share of the scale.
+TRACE_BAND = 0.05
+
+
+def _assert_trace_within(scenario, trace, scale):
+    """
+    Assert the online output follows the offline outputs, sample by sample (no metrics).
+
+    Each online output sample after the step lies between the two offline runs'
+    outputs (transport ``none`` and ``sample``, interpolated to its time, from their
+    own steps) widened by ``TRACE_BAND * scale``: a check of the raw signals that does
+    not go through :func:`evaluate`, so that a wrong metric cannot hide a wrong run.
+    """
+    step = scenario.step
+    t0 = trace.step_time(step)
+    online_window = trace.output.between(t0, t0 + scenario.duration)
+    t = online_window.t - t0
+    runs = []
+    for transport in ('none', 'sample'):
+        off = offline.run(scenario, transport=transport)
+        s0 = off.step_time(step)
+        w = off.output.between(s0, s0 + scenario.duration)
+        runs.append(np.interp(t, w.t - s0, w.v))
+    low, high = np.minimum(*runs), np.maximum(*runs)
+    gap = np.maximum(low - online_window.v, online_window.v - high).max()
+    assert len(t) > 10 and gap <= TRACE_BAND * scale, (
+        f'online output {gap:.3g} outside the offline envelope (allowed '
+        f'{TRACE_BAND * scale:.3g})')
+
+
 def _assert_within(key, value, envelope, tol):
     """Assert that ``value`` lies within the offline envelope widened by ``tol``."""
     low = min(m[key] for m in envelope) - tol
@@ -118,6 +148,7 @@ def test_setpoint_scenario_online_matches_offline(name, duration, spec, tmp_path
     envelope = _envelope(scenario)
     for key, tol in TOLERANCE.items():
         _assert_within(key, metrics[key], envelope, tol)
+    _assert_trace_within(scenario, trace, abs(scenario.step.final - scenario.step.initial))
     if name == 'tank':
         assert np.all(trace.command.v >= 0.0) and np.all(trace.command.v <= 1e-3)
     # The recorded signals are complete: one measurement and command per sample time.
@@ -138,6 +169,7 @@ def test_table_online_cuts_the_peak_as_offline(tmp_path):
     assert metrics['peak_reduction'] >= 3.0
     _assert_within('peak_reduction', metrics['peak_reduction'],
                    _envelope(scenario, passive), 0.3)
+    _assert_trace_within(scenario, trace, passive)
 
 
 def _loop(*args):

@@ -85,7 +85,21 @@ def test_a_user_file_anywhere_is_a_scenario_named_after_it(tmp_path):
         assert [n.executable for n in scenario.nodes()] == ['lti_plant', 'sensor',
                                                             'controller']
         assert scenario.nodes()[0].remaps == (('u', 'command'),)
-        assert scenario.settling_threshold == LOOP_DEFAULTS['settling_threshold']
+        assert scenario.settling_threshold == 0.02       # doc/scenario.md's default
+
+
+def test_settling_threshold_is_read_from_the_file(tmp_path):
+    """A file's ``settling_threshold: 0.07`` is the scenario's band, and evaluate's."""
+    path = tmp_path / 'my_lti.yaml'
+    path.write_text(LTI.format(name='my_lti').replace(
+        '    duration: 5.0\n', '    duration: 5.0\n    settling_threshold: 0.07\n'))
+    scenario = load(str(path))
+    assert scenario.settling_threshold == 0.07
+    trace = offline.run(scenario)
+    wide = evaluate(scenario, trace).metrics['settling_time']
+    narrow = evaluate(load(str(_write(tmp_path, 'my_lti.yaml', 'my_lti'))),
+                      trace).metrics['settling_time']
+    assert wide < narrow                          # a wider band is reached sooner
 
 
 def test_user_scenario_meets_its_requirement_offline(tmp_path):
