@@ -250,3 +250,48 @@ def test_reset_restarts_a_stuck_actuator_from_the_next_sample(tank):
     after = [p[0] for p in tank.positions()[published:]]
     assert after == pytest.approx(_levels(LEVEL0, [3e-3] * 3), abs=1e-12, rel=0)
     assert tank.node.get_parameter('inflow.fault').value == 'stuck'
+
+
+# ---------------------------------------------------------- recording/recorder.py
+
+def test_a_recorded_message_logs_its_reception_time(ros, tmp_path):
+    """
+    ``record`` writes the reception time as ``log_time`` and the send time as ``publish_time``.
+
+    Five messages 0.3 s apart, read back with the mcap reader: each send time lies
+    within the wall-clock interval around its ``publish()``, the reception at or after
+    it and before the next message was sent.  Planted: ``log_time`` = the send time.
+    """
+    from mcap.reader import make_reader
+    node = rclpy.create_node('rec_time_pub', namespace='/rec_time')
+    pub = node.create_publisher(Float64, 'x', 10)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    bag = tmp_path / 'bag'
+    proc = subprocess.Popen([installed('record'), '-o', str(bag), '--namespace', '/rec_time'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    windows = []
+    try:
+        spin_until(executor, lambda: pub.get_subscription_count() > 0, 30.0, 'the recorder')
+        for i in range(5):
+            before = time.time_ns()
+            pub.publish(Float64(data=float(i)))
+            windows.append((before, time.time_ns()))
+            spin_for(executor, 0.3)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        executor.shutdown(timeout_sec=0.0)
+        node.destroy_node()
+    assert proc.returncode == 0, err
+    with open(bag / 'bag_0.mcap', 'rb') as stream:
+        times = [(m.log_time, m.publish_time) for _, c, m in make_reader(stream).iter_messages()
+                 if c.topic == '/rec_time/x']
+    assert len(times) == 5
+    for k, ((log_time, publish_time), (before, after)) in enumerate(zip(times, windows)):
+        assert before <= publish_time <= after, k
+        assert publish_time < log_time, k
+        if k + 1 < len(windows):
+            assert log_time < windows[k + 1][0], k
