@@ -41,13 +41,22 @@ def ros():
     rclpy.try_shutdown()
 
 
-def _rig(node):
-    """Return an executor spinning ``node`` and a driver node."""
+def _rig(node, listen, talk):
+    """
+    Return ``(executor, driver, got, pub)`` around ``node``, discovered.
+
+    The driver node records the Float64 values on ``listen`` into ``got`` and
+    publishes on ``talk`` with ``pub``.
+    """
     driver = rclpy.create_node('planted_driver')
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     executor.add_node(driver)
-    return executor, driver
+    got = []
+    driver.create_subscription(Float64, listen, lambda m: got.append(m.data), 100)
+    pub = driver.create_publisher(Float64, talk, 10)
+    spin_until(executor, lambda: pub.get_subscription_count() > 0, 10.0, 'discovery')
+    return executor, driver, got, pub
 
 
 # ------------------------------------------------------- nodes/sensor_node.py
@@ -60,12 +69,8 @@ def test_an_event_sensor_measures_nothing_between_inputs(ros):
     """
     sensor = SensorNode(parameter_overrides=[
         Parameter('trigger', value='event'), Parameter('sample_time', value=SHORT)])
-    executor, driver = _rig(sensor)
-    got = []
-    driver.create_subscription(Float64, 'measurement', lambda m: got.append(m.data), 100)
-    pub = driver.create_publisher(Float64, 'input', 10)
+    executor, driver, got, pub = _rig(sensor, 'measurement', 'input')
     try:
-        spin_until(executor, lambda: pub.get_subscription_count() > 0, 10.0, 'discovery')
         spin_for(executor, SILENT)
         assert got == []                              # no input, no measurement
         pub.publish(Float64(data=1.5))
@@ -91,12 +96,8 @@ def test_an_event_controller_is_silent_between_measurements(ros):
         Parameter('measurement_timeout', value=60.0),
         Parameter('kp', value=2.0), Parameter('ki', value=0.0), Parameter('kd', value=0.0),
         Parameter('failsafe_command', value=-7.0), Parameter('initial_setpoint', value=1.0)])
-    executor, driver = _rig(controller)
-    got = []
-    driver.create_subscription(Float64, 'command', lambda m: got.append(m.data), 100)
-    pub = driver.create_publisher(Float64, 'measurement', 10)
+    executor, driver, got, pub = _rig(controller, 'command', 'measurement')
     try:
-        spin_until(executor, lambda: pub.get_subscription_count() > 0, 10.0, 'discovery')
         pub.publish(Float64(data=0.25))
         spin_until(executor, lambda: 1.5 in got, 10.0, 'the command of the measurement')
         start = got.index(1.5)
