@@ -231,3 +231,48 @@ def test_evaluate_peak_reduction_is_passive_over_controlled_peak():
     assert run.metrics['peak_reduction'] == approx(3.5)   # 0.014 / 0.004
     assert run.passed                                      # spec: at least 3x
     assert not evaluate(scenario, trace, passive_peak=0.01).passed  # 2.5x
+
+
+# ------------------------------------------------ edges (found by mutation testing)
+
+def test_a_sample_on_the_band_edge_is_inside():
+    # The band is |z - 1| <= 0.25: the last sample, 0.75, is on its edge, so the response
+    # has settled (at t = 2, where it reached the edge), not "still outside".
+    info = step_info([0, 1, 2], [0.0, 0.5, 0.75], y0=0.0, yfinal=1.0, settling_threshold=0.25)
+    assert info['settling_time'] == 2.0
+
+
+def test_the_defaults_are_the_first_and_last_samples():
+    # y0 = y[0] = 1, yfinal = y[-1] = 3: 50 % is 2, reached at t = 1; the response ends
+    # where it should, so no steady-state error; final_value is y[-1].
+    t, y = [0, 1, 2, 3], [1.0, 2.0, 3.5, 3.0]
+    info = step_info(t, y)
+    assert info['final_value'] == 3.0 and info['steady_state_error'] == 0.0
+    assert info['overshoot'] == approx(25.0)              # 3.5 is 0.5 beyond, step 2
+    assert step_info(t, y, yfinal=4.0)['final_value'] == 3.0
+
+
+def test_crossing_time_is_from_the_first_sample_on_the_step_from_y0():
+    # 50 % of the way from 1 to 3 is 2, reached at t = 11, 1 s after t[0] = 10.
+    assert crossing_time([10, 11, 12], [1.0, 2.0, 3.0], 1.0, 3.0, 0.5) == 1.0
+    with pytest.raises(ValueError, match='^no step: y0 = 2 and yfinal = 2$'):
+        crossing_time([0, 1], [0.0, 1.0], 2.0, 2.0, 0.5)
+
+
+def test_rise_limits_and_threshold_are_checked():
+    t, y = [0, 1, 2], [0.0, 0.5, 1.0]
+    assert step_info(t, y, rise_limits=(0.0, 1.0))['rise_time'] == 2.0   # 0 % to 100 %
+    for limits in [(0.5, 0.5), (0.1, 1.5), (-0.1, 0.9)]:
+        with pytest.raises(ValueError, match=r'^rise_limits .* must satisfy 0 <= low < high'):
+            step_info(t, y, rise_limits=limits)
+    with pytest.raises(ValueError, match='^settling_threshold 0.0 must be > 0$'):
+        step_info(t, y, settling_threshold=0.0)
+
+
+def test_samples_are_checked():
+    # Equal times are allowed (not decreasing); a decrease or a NaN is refused.
+    assert step_info([0, 1, 1, 2], [0.0, 0.5, 0.6, 1.0])['final_value'] == 1.0
+    with pytest.raises(ValueError, match='^t must not decrease$'):
+        step_info([0, 2, 1], [0.0, 0.5, 1.0])
+    with pytest.raises(ValueError, match='^t and y must be finite numbers$'):
+        step_info([0, 1, 2], [0.0, math.nan, 1.0])
