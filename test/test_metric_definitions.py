@@ -11,7 +11,7 @@ judges them: the step from the setpoint, the band from ``settling_threshold``.
 import dataclasses
 import math
 
-from dynsim_ros.loop.evaluation import evaluate
+from dynsim_ros.loop.evaluation import evaluate, EvaluationError, verdicts
 from dynsim_ros.loop.scenario import load_scenario
 from dynsim_ros.loop.traces import Series, Trace
 from dynsim_ros.metrics import crossing_time, peak_abs, step_info
@@ -276,3 +276,98 @@ def test_samples_are_checked():
         step_info([0, 2, 1], [0.0, 0.5, 1.0])
     with pytest.raises(ValueError, match='^t and y must be finite numbers$'):
         step_info([0, 1, 2], [0.0, math.nan, 1.0])
+
+
+# ------------------------------------------ verdicts and the window (found by mutation)
+
+def test_each_requirement_is_a_strict_bound_in_its_own_words():
+    spec = {'overshoot_max': 5.0, 'rise_time_max': 2.0, 'settling_time_max': 10.0,
+            'steady_state_error_max': 2.0, 'peak_reduction_min': 3.0}
+    at_limit = {'overshoot': 5.0, 'rise_time': 2.0, 'settling_time': 10.0,
+                'steady_state_error': 2.0, 'peak_reduction': 3.0}
+    got = {v.key: (v.text, v.value, v.passed, v.unit) for v in verdicts(spec, at_limit)}
+    assert got == {
+        'overshoot_max': ('overshoot < 5 %', 5.0, False, '%'),
+        'rise_time_max': ('rise time < 2 s', 2.0, False, 's'),
+        'settling_time_max': ('settling time < 10 s', 10.0, False, 's'),
+        'steady_state_error_max': ('steady-state error < 2 %', 2.0, False, '%'),
+        'peak_reduction_min': ('peak reduction >= 3x', 3.0, True, 'x')}
+    below = {k: v * 0.99 for k, v in at_limit.items()}
+    assert {v.key: v.passed for v in verdicts(spec, below)} == {
+        'overshoot_max': True, 'rise_time_max': True, 'settling_time_max': True,
+        'steady_state_error_max': True, 'peak_reduction_min': False}
+    # Not measured (NaN, missing) or infinite: failed, the value kept as NaN.
+    odd = verdicts(spec, {'overshoot': math.nan, 'peak_reduction': math.inf})
+    assert [v.passed for v in odd] == [False] * 5
+    assert math.isnan(odd[1].value) and odd[4].value == math.inf
+
+
+def test_the_command_range_is_inclusive_within_rounding():
+    def ok(spec, lo, hi):
+        [verdict] = verdicts(spec, {'command_min': lo, 'command_max': hi})
+        assert verdict.key == 'command_range' and verdict.value == (lo, hi)
+        return verdict.passed, verdict.text
+    assert ok({'command_max': 1e-3}, -5.0, 1e-3) == (True, 'command within [-inf, 0.001]')
+    assert ok({'command_min': 0.0}, 0.0, 7.0) == (True, 'command within [0, inf]')
+    # 1e-12 of the limit (at least 1e-12) is rounding: 1000 + 5e-10 passes, + 2e-9 not.
+    assert ok({'command_max': 1e3}, 0.0, 1e3 + 5e-10)[0]
+    assert not ok({'command_max': 1e3}, 0.0, 1e3 + 2e-9)[0]
+    assert ok({'command_max': 1e-3}, 0.0, 1e-3 + 5e-13)[0]
+    assert not ok({'command_max': 1e-3}, 0.0, 1e-3 + 2e-12)[0]
+    assert ok({'command_min': -1e3}, -1e3 - 5e-10, 0.0)[0]
+    assert not ok({'command_min': -1e3}, -1e3 - 2e-9, 0.0)[0]
+    assert not ok({'command_min': 0.0, 'command_max': 1.0}, math.nan, 0.5)[0]
+    assert not ok({'command_min': 0.0, 'command_max': 1.0}, 0.5, math.nan)[0]
+
+
+def test_evaluate_window_bounds():
+    scenario = _tank(spec={'overshoot_max': 5.0})
+    y = [0.0, 0.1, 0.2] + [0.2] * 6
+    trace = _setpoint_run(scenario, y)
+    # A wild sample 0.5 s after the window and a command there are not judged; a command
+    # exactly at the window's end is.
+    trace.output = Series.of(list(zip(trace.output.t, trace.output.v)) + [(13.5, 9.0)])
+    trace.command = Series.of([(5.0, 1e-4), (13.0, -3e-4), (13.5, 7.0)])
+    run = evaluate(scenario, trace)
+    assert run.metrics['overshoot'] == 0.0 and run.passed
+    assert run.metrics['peak_command'] == 3e-4
+    assert (run.metrics['command_min'], run.metrics['command_max']) == (-3e-4, 7.0)
+    # y0 is the setpoint before the step, not the first output sample (0.02 here): 10 %
+    # (0.02 m) is reached at the step, 90 % (0.18 m) at 0.8 of the way to 0.2 at t = 2.
+    late = evaluate(scenario, _setpoint_run(scenario, [0.02, 0.1, 0.2] + [0.2] * 6))
+    assert late.metrics['rise_time'] == approx(1.8)
+
+
+def test_evaluate_needs_two_samples_reaching_the_end_of_the_window():
+    scenario = _tank(spec={})
+    period = scenario.publish_period
+    # Two samples, the last 2.5 publish periods before the end: judged.
+    last = 8.0 - 2.5 * period
+    two = _setpoint_run(scenario, [])
+    two.output = Series.of([(5.0, 0.0), (5.0 + last, 0.2)])
+    assert evaluate(scenario, two).metrics['final_value'] == 0.2
+    short = _setpoint_run(scenario, [])
+    short.output = Series.of([(5.0, 0.0), (5.0 + 8.0 - 3.0 * period, 0.2)])
+    with pytest.raises(EvaluationError, match=r"^too few samples of 'level' after the step: "
+                       r'the last is at 7\.970 s after it, 8 s were to be judged$'):
+        evaluate(scenario, short)
+    none = _setpoint_run(scenario, [])
+    with pytest.raises(EvaluationError, match='the last is at none after it'):
+        evaluate(scenario, none)
+    no_step = _setpoint_run(scenario, [0.0] * 9)
+    no_step.setpoint = Series.of([(0.0, 0.0)])
+    with pytest.raises(EvaluationError,
+                       match=r"^no setpoint step to 0\.2 was recorded on 'setpoint'$"):
+        evaluate(scenario, no_step)
+
+
+def test_evaluate_without_commands_and_a_zero_peak():
+    scenario = dataclasses.replace(load_scenario('table'), duration=3.0)
+    step = scenario.step
+    trace = Trace('offline', Series.of([(5.0 + k, 0.0) for k in range(4)]), Series.of([]),
+                  Series.of([]), Series.of([]),
+                  disturbance=Series.of([(0.0, step.initial), (5.0, step.final)]))
+    run = evaluate(scenario, trace, passive_peak=0.01)
+    assert run.metrics['peak_reduction'] == math.inf and not run.passed  # not finite
+    assert all(math.isnan(run.metrics[k]) for k in ('peak_command', 'command_min',
+                                                    'command_max'))
