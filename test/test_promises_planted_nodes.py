@@ -6,7 +6,6 @@ the test failed, the bug was removed); doc/testing.md keeps the list.  The
 ROS-free ones are in test_promises_planted.py.
 """
 
-import math
 import signal
 import subprocess
 import time
@@ -22,6 +21,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
+# The linear tank of the plant fault tests and its exact zoh levels.
+from test_plant_faults import exact_levels, H, H_NS, LEVEL0, TANK
 
 pytestmark = pytest.mark.ros
 
@@ -174,25 +175,10 @@ def test_the_lockstep_clock_runs_ahead_by_its_lead(lead):
 
 # ---------------------------------------------------------- nodes/plant_node.py
 
-AREA, RESISTANCE, LEVEL0 = 0.01, 400.0, 0.1
-H = 0.05
-H_NS = 50_000_000
-
-
-def _levels(level, inflows):
-    """Return the exact zoh levels of the linear tank for held inflows."""
-    decay = math.exp(-H / (AREA * RESISTANCE))
-    out = [level]
-    for inflow in inflows:
-        out.append(decay * out[-1] + RESISTANCE * (1.0 - decay) * inflow)
-    return out
-
-
 @pytest.fixture
 def tank(ros):
     """Yield a linear tank with zoh under the test clock."""
-    harness = Harness('tank', {'area': AREA, 'resistance': RESISTANCE,
-                               'initial_level': LEVEL0, 'integrator': 'zoh', 'step_size': H})
+    harness = Harness('tank', {**TANK, 'step_size': H})
     yield harness
     harness.close()
 
@@ -224,7 +210,7 @@ def test_a_lowered_input_range_applies_at_run_time(tank):
     tank.set_input('inflow', 5e-3)                    # between the new and the old maximum
     _frames(tank, 5, 7)
     assert tank.node.inputs.rejected['inflow'] == 1
-    expected = _levels(LEVEL0, [5e-3] * 3 + [1e-3] * 4)
+    expected = exact_levels(LEVEL0, [5e-3] * 3 + [1e-3] * 4)
     assert [p[0] for p in tank.positions()] == pytest.approx(expected, abs=1e-12, rel=0)
 
 
@@ -242,14 +228,14 @@ def test_reset_restarts_a_stuck_actuator_from_the_next_sample(tank):
     assert _set(tank, **{'inflow.fault': 'stuck'})
     tank.set_input('inflow', 3e-3)
     _frames(tank, 3, 5)
-    before = _levels(LEVEL0, [1e-3] * 5)
+    before = exact_levels(LEVEL0, [1e-3] * 5)
     assert [p[0] for p in tank.positions()] == pytest.approx(before, abs=1e-12, rel=0)
     published = len(tank.states)
     assert tank.reset().success
     tank.spin_until(lambda: len(tank.states) > published, what='the state after reset')
     _frames(tank, 6, 8)
     after = [p[0] for p in tank.positions()[published:]]
-    assert after == pytest.approx(_levels(LEVEL0, [3e-3] * 3), abs=1e-12, rel=0)
+    assert after == pytest.approx(exact_levels(LEVEL0, [3e-3] * 3), abs=1e-12, rel=0)
     assert tank.node.get_parameter('inflow.fault').value == 'stuck'
 
 
