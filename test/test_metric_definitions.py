@@ -318,6 +318,8 @@ def test_the_command_range_is_inclusive_within_rounding():
     assert not ok({'command_min': -1e3}, -1e3 - 2e-9, 0.0)[0]
     assert not ok({'command_min': 0.0, 'command_max': 1.0}, math.nan, 0.5)[0]
     assert not ok({'command_min': 0.0, 'command_max': 1.0}, 0.5, math.nan)[0]
+    [unmeasured] = verdicts({'command_max': 1.0}, {})        # no command at all
+    assert not unmeasured.passed and all(math.isnan(v) for v in unmeasured.value)
 
 
 def test_evaluate_window_bounds():
@@ -347,7 +349,7 @@ def test_evaluate_needs_two_samples_reaching_the_end_of_the_window():
     two.output = Series.of([(5.0, 0.0), (5.0 + last, 0.2)])
     assert evaluate(scenario, two).metrics['final_value'] == 0.2
     short = _setpoint_run(scenario, [])
-    short.output = Series.of([(5.0, 0.0), (5.0 + 8.0 - 3.0 * period, 0.2)])
+    short.output = Series.of([(5.0, 0.0), (6.0, 0.1), (5.0 + 8.0 - 3.0 * period, 0.2)])
     with pytest.raises(EvaluationError, match=r"^too few samples of 'level' after the step: "
                        r'the last is at 7\.970 s after it, 8 s were to be judged$'):
         evaluate(scenario, short)
