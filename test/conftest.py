@@ -35,15 +35,16 @@ def spare_domains(count):
     own; close each lock (``lock.close()``) when done with the domain.
     """
     taken = []
-    for domain in DOMAINS:
-        lock = _take(domain)
+    for domain in domains.DOMAINS:
+        lock = domains.take(domain)
         if lock is not None:
             taken.append((domain, lock))
             if len(taken) == count:
                 return taken
     for _, lock in taken:
         lock.close()
-    pytest.fail(f'fewer than {count} free ROS domains in {DOMAINS.start}..{DOMAINS.stop - 1}')
+    pytest.fail(f'fewer than {count} free ROS domains in '
+                f'{domains.DOMAINS.start}..{domains.DOMAINS.stop - 1}')
 
 
 # Every test run (and the nodes it starts) talks in a domain of its own,
