@@ -155,8 +155,8 @@ def test_plants_and_participants_must_agree():
     plants = parse_plants(['/a/a:tank'])
     check_plants(plants, parse_streams(['/a/state:0.01', '/a/command:0.02']), 'state')
     check_plants([], parse_streams(['/b/state:0.01']), 'state')
-    with pytest.raises(ValueError, match='its /a/state is not among'):
-        check_plants(plants, parse_streams(['/a/command:0.02']), 'state')
+    # A plant that is not counted (an external controller's loop) is still a plant.
+    check_plants(plants, parse_streams(['/a/measurement_delivered:0.02']), 'state')
     with pytest.raises(ValueError, match="'/b/state' is a plant's state but no plant"):
         check_plants(plants, parse_streams(['/a/state:0.01', '/b/state:0.01']), 'state')
 
@@ -178,8 +178,9 @@ def test_select_by_regex_and_tags():
 @pytest.mark.parametrize('name', SCENARIO_NAMES)
 def test_every_scenario_gives_the_clock_its_plant_agreeing_with_the_participants(name):
     scenario = load_scenario(name)
-    for clock in ('paced', 'lockstep'):
-        params = clocked.plan(scenario, clock=clock).clock_params
+    for clock, controller in (('paced', 'builtin'), ('lockstep', 'builtin'),
+                              ('lockstep', 'external')):
+        params = clocked.plan(scenario, clock=clock, controller=controller).clock_params
         plant = next(launch for launch in scenario.nodes() if launch.role == 'plant')
         assert params['plants'] == (f'{scenario.fqn(plant.name)}:{scenario.plant}',)
         assert params['scenario'] == name

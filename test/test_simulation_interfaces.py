@@ -303,9 +303,6 @@ def test_without_the_package_the_clock_runs_and_says_why(observer):
 
 @pytest.mark.parametrize('args, text', [
     (['-p', "plants:=['tank']"], "parameter 'plants' entry 'tank' is not allowed: NODE:MODEL"),
-    (['-p', 'mode:=lockstep', '-p', "participants:=['/a/state:0.01']",
-      '-p', "plants:=['/b/b:tank']"], "parameter 'plants' entry '/b/b:tank' is not allowed: "
-                                      'its /b/state is not among'),
     (['-p', 'mode:=lockstep', '-p', "participants:=['/a/state:0.01', '/b/state:0.01']",
       '-p', "plants:=['/b/b:tank']"], "parameter 'participants' entry '/a/state' is a "
                                       "plant's state but no plant"),

@@ -540,21 +540,17 @@ def check_plants(plants, streams, state_topic, name='plants'):
     """
     Raise ValueError unless the plants and the lockstep participants agree.
 
-    Each plant's ``state_topic`` (resolved in its namespace) must be a
-    participant, and each participant ending in ``/state_topic`` must be a
-    listed plant's, so that every plant the clock resets or lists is one it
-    steps, and the other way round.  Nothing to check without plants.
+    Each participant ending in ``/state_topic`` must be a listed plant's, so
+    that every plant the clock counts is one it resets and lists.  A listed
+    plant need not be a participant: with an external controller the clock
+    counts the deliveries to that node instead of the plant's ``state``
+    (doc/clock.md), and the plant still follows ``/clock``.  Nothing to check
+    without plants.
     """
     if not plants:
         return
-    topics = {s.topic for s in streams}
-    ours = {p.resolve(state_topic): p for p in plants}
-    for topic, plant in ours.items():
-        if topic not in topics:
-            raise ValueError(
-                f"parameter '{name}' entry '{plant.spec}' is not allowed: its {topic} is not "
-                "among the lockstep 'participants'")
-    for topic in sorted(topics):
+    ours = {p.resolve(state_topic) for p in plants}
+    for topic in sorted({s.topic for s in streams}):
         if topic.endswith('/' + state_topic) and topic not in ours:
             raise ValueError(
                 f"parameter 'participants' entry '{topic}' is a plant's {state_topic} but no "
