@@ -166,10 +166,10 @@ class PlantNode(Node):
                 JumpThreshold(min_forward=Duration(nanoseconds=1),
                               min_backward=Duration(nanoseconds=-1), on_clock_change=True),
                 post_callback=lambda jump: self._wake.trigger())
-        # No guard condition (real time, or lockstep): rclpy's events executor can serve
-        # the node (run_nodes), which keeps the timers in C++ and builds no wait set per
-        # wake-up: most of a frame's CPU at 100 Hz.
-        self.events_executor_ok = self._wake is None
+        # A real-time plant stays on the single-threaded executor: on rclpy's events
+        # executor (about half the CPU per 100 Hz frame) a flood of input messages
+        # delayed its frame timer into a slip (test_reliability_flood).  Lockstep
+        # nodes use it (nodes/lockstep.py).
         self._log_start()
 
     @property
