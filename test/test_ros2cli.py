@@ -16,7 +16,7 @@ import signal
 import subprocess
 import time
 
-from conftest import LOADED_CATCH_UP, share
+from conftest import LOADED_CATCH_UP, REPO, share
 from dynsim_ros.models import MODELS
 from dynsim_ros.nodes.entry import MAINS
 from dynsim_ros.settings.plant import executable
@@ -114,11 +114,15 @@ def running(probe, tmp_path_factory):
         assert status == 0 and 'Traceback' not in output, output
 
 
+#: The shipped campaign example; ``campaign FILE --run 0`` is one offline run.
+CAMPAIGN = REPO / 'examples' / 'campaign' / 'aircraft_pitch_robustness.yaml'
+
 #: Node executable -> ros2 run arguments after the name (besides --ros-args -r __ns:=...),
 #: and the node's name; plants and the FMU come from the registry.
 NODE_ARGS = {'sensor': ([], 'sensor'), 'controller': ([], 'controller'),
              'signal': ([], 'signal'), 'clock': ([], 'clock'),
-             'plant_host': (['tank:/run_host'], None)}
+             'plant_host': (['tank:/run_host'], None),
+             'loop_host': (['tank_plant'], 'tank')}
 
 
 def test_every_executable_runs(probe, fmus, tmp_path):
@@ -127,7 +131,7 @@ def test_every_executable_runs(probe, fmus, tmp_path):
     assert listed.returncode == 0, listed.stderr
     names = {line.split()[1] for line in listed.stdout.splitlines() if line.strip()}
     nodes = set(MAINS) | {executable(plant) for plant in MODELS}
-    tools = {'simulate', 'advise', 'loop', 'report'}
+    tools = {'simulate', 'advise', 'loop', 'report', 'campaign'}
     assert names == nodes | tools, f'ros2 pkg executables: {sorted(names)}'
     runs, expect = [], {}
     for name in sorted(nodes - {'record'}):
@@ -159,7 +163,8 @@ def test_every_executable_runs(probe, fmus, tmp_path):
     for argv in (['simulate', 'tank', '--duration', '1'], ['advise', 'tank'],
                  ['loop', 'tank', '--duration', '1', '--record',
                   str(bag)],
-                 ['report', str(bag)]):
+                 ['report', str(bag)],
+                 ['campaign', str(CAMPAIGN), '--run', '0']):
         done = ros2('run', 'dynsim_ros', *argv)
         assert done.returncode == 0 and 'Traceback' not in done.stderr, (
             f'{argv}: status {done.returncode}\n{done.stdout[-1500:]}\n{done.stderr[-1500:]}')
