@@ -141,3 +141,26 @@ def test_ros2_topic_echo_of_a_value_works_at_any_time():
     finally:
         plant.terminate()
         plant.wait(10)
+
+
+def test_a_transient_local_value_is_sent_before_any_reader(ros):
+    """Lockstep outputs are durable: one sent before its reader matched still reaches it."""
+    from dynsim_ros.nodes.on_demand import publish_value
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    durable = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    writer = Node('durable_writer')
+    pub = writer.create_publisher(Float64, 'durable_value', durable)
+    assert publish_value(pub, 1.5)          # no reader yet: sent all the same
+    got = []
+    reader = Node('durable_reader')
+    reader.create_subscription(Float64, 'durable_value', lambda m: got.append(m.data), durable)
+    executor = SingleThreadedExecutor()
+    executor.add_node(reader)
+    deadline = time.monotonic() + 20.0
+    while not got and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.1)
+    executor.shutdown()
+    reader.destroy_node()
+    writer.destroy_node()
+    assert got == [1.5]
