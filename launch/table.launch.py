@@ -11,7 +11,7 @@ same nodes and judges the run.
 Arguments: ``doc/scenario.md`` (section "Launch files").
 """
 
-from dynsim_ros.loop.launching import launch_description
+from dynsim_ros.loop.online.launching import launch_description
 
 
 def generate_launch_description():

@@ -10,7 +10,7 @@ steps its setpoint from 0 to 0.2 m five seconds after it starts.  The
 Arguments: ``doc/scenario.md`` (section "Launch files").
 """
 
-from dynsim_ros.loop.launching import launch_description
+from dynsim_ros.loop.online.launching import launch_description
 
 
 def generate_launch_description():

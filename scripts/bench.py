@@ -108,7 +108,7 @@ def _best(fun, repeat=3):
 def _model(plant, preset):
     """Return the model of ``plant`` with the preset's parameters."""
     from dynsim_ros.models import make_model
-    from dynsim_ros.settings.paramfile import load_parameters
+    from dynsim_ros.params.paramfile import load_parameters
     values = load_parameters(str(ROOT / 'config' / preset), plant)
     names = {p.name for p in make_model(plant).parameters}
     return make_model(plant, {k: v for k, v in values.items() if k in names})
@@ -470,7 +470,7 @@ def bench_latency(quick):
         f'{raw * 1e3:.3f} / {raw95 * 1e3:.3f}' if raw else 'n/a', None,
         note='ping-pong between two processes, 100 Hz, round trip / 2')
     try:
-        from dynsim_ros.loop import online
+        from dynsim_ros.loop.online import runner as online
         from dynsim_ros.loop.scenario import load_scenario
     except ImportError as err:
         row('latency', 'loop hops', 'n/a', None, note=str(err))

@@ -41,7 +41,7 @@ import numpy as np
 
 def lockstep(duration, external=False):
     """Run the aircraft-pitch loop in lockstep; print its throughput and hops."""
-    from dynsim_ros.loop import online
+    from dynsim_ros.loop.online import runner as online
     from dynsim_ros.loop.scenario import load_scenario
     scenario = load_scenario('aircraft_pitch', duration=duration)
     extra, what = {}, ''
@@ -62,7 +62,7 @@ def lockstep(duration, external=False):
 #: What a child process of ``--compare`` runs: one lockstep loop, printed as JSON.
 _CHILD = """
 import json, pathlib, sys
-from dynsim_ros.loop import online
+from dynsim_ros.loop.online import runner as online
 from dynsim_ros.loop.scenario import load_scenario
 duration, external, pid = float(sys.argv[1]), sys.argv[2] == '1', sys.argv[3]
 extra = {'controller_command': f'{sys.executable} {pid}'} if external else {}
@@ -119,7 +119,7 @@ def paced(rate, seconds):
     import rclpy
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock
-    from dynsim_ros.loop.processes import executable
+    from dynsim_ros.loop.online.processes import executable
     proc = subprocess.Popen([executable('clock'), '--ros-args', '-p',
                              f'real_time_factor:={rate}'],
                             stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)

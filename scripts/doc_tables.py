@@ -32,15 +32,15 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from dynsim_ros.loop import offline  # noqa: E402, I100
-from dynsim_ros.loop.evaluation import evaluate  # noqa: E402
-from dynsim_ros.loop.report import fault_lines, verdict_lines  # noqa: E402
+from dynsim_ros.loop.judging.evaluation import evaluate  # noqa: E402
+from dynsim_ros.loop.output.report import fault_lines, verdict_lines  # noqa: E402
 from dynsim_ros.loop.scenario import (  # noqa: E402
     FAULT_SCENARIO_NAMES, load, SCENARIO_NAMES)
 from dynsim_ros.models import MODELS  # noqa: E402
 from dynsim_ros.nodes.entry import MAINS  # noqa: E402
 from dynsim_ros.numerics.integrators import INTEGRATORS  # noqa: E402
 from dynsim_ros.numerics.policies import POLICIES  # noqa: E402
-from dynsim_ros.settings.params import NO_LIMIT, ParameterError  # noqa: E402
+from dynsim_ros.params.spec import NO_LIMIT, ParameterError  # noqa: E402
 from dynsim_ros.settings.plant import executable  # noqa: E402
 import yaml  # noqa: E402
 

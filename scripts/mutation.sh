@@ -46,8 +46,8 @@ fi
 mutate_globs() {
   case "$1" in
     metrics) echo 'dynsim_ros/metrics.py' ;;
-    loop) printf '%s\n' dynsim_ros/loop/evaluation.py dynsim_ros/loop/health.py \
-                        dynsim_ros/loop/fault_schedule.py dynsim_ros/loop/traces.py ;;
+    loop) printf '%s\n' 'dynsim_ros/loop/judging/*' dynsim_ros/loop/scenario/fault_schedule.py ;;
+    settings) printf '%s\n' 'dynsim_ros/settings/*' 'dynsim_ros/params/*' ;;
     *) echo "dynsim_ros/$1/*" ;;
   esac
 }

@@ -6,7 +6,7 @@ import pathlib
 import shutil
 import subprocess
 
-from dynsim_ros.loop import domains
+from dynsim_ros.loop.online import domains
 import pytest
 
 
@@ -15,7 +15,7 @@ def _allocate():
     Return ``(domain, lock)``: a ROS domain no other test run on this machine uses.
 
     ``DYNSIM_TEST_DOMAIN_ID`` pins the domain (refused when another run holds
-    it); otherwise the first free one of :data:`dynsim_ros.loop.domains.DOMAINS`.
+    it); otherwise the first free one of :data:`dynsim_ros.loop.online.domains.DOMAINS`.
     The ambient ``ROS_DOMAIN_ID`` is ignored on purpose: tests must not join the
     domain of a system someone is running.
     """

@@ -2,7 +2,7 @@
 A scenario's nodes as separate processes plus an in-process probe, for the reliability tests.
 
 The nodes are the installed executables started with the same command
-lines as ``loop`` (:func:`dynsim_ros.loop.online.command_line`); the probe
+lines as ``loop`` (:func:`dynsim_ros.loop.online.runner.command_line`); the probe
 is an rclpy node in the scenario's namespace, spun in a thread of its own,
 that records the plant's ``state`` stamps (reliable, 1000 deep, so no frame
 is lost in the probe), the command and measurement topics and every
@@ -17,7 +17,7 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from dynsim_ros.loop.processes import command_line
+from dynsim_ros.loop.online.processes import command_line
 from dynsim_ros.loop.scenario import load_scenario
 from dynsim_ros.runtime.diagnostics import status_name
 import rclpy

@@ -14,7 +14,7 @@ from dynsim_ros.models.tank import Tank
 from dynsim_ros.numerics.integrators import make_integrator
 from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.simulation import Simulation
-from dynsim_ros.settings.params import Param
+from dynsim_ros.params.spec import Param
 import numpy as np
 import pytest
 

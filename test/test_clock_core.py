@@ -1,6 +1,6 @@
 """The clock's pacing and lockstep arithmetic, without ROS (runtime/clock.py)."""
 
-from dynsim_ros.loop import clocked
+from dynsim_ros.loop.scenario import clocked
 from dynsim_ros.loop.scenario import load_scenario, SCENARIO_NAMES
 from dynsim_ros.runtime.clock import (
     check_plants, CountedInput, Lockstep, Pacer, parse_plants, parse_stream, parse_streams,

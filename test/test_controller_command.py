@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 from conftest import installed
-from dynsim_ros.loop.processes import command_argv
+from dynsim_ros.loop.online.processes import command_argv
 from dynsim_ros.testing import command_text, loop_argv, run_loop
 import pytest
 

@@ -12,7 +12,7 @@ import re
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from dynsim_ros.loop import offline
-from dynsim_ros.loop.evaluation import evaluate
+from dynsim_ros.loop.judging.evaluation import evaluate
 from dynsim_ros.loop.scenario import load_scenario
 from dynsim_ros.nodes.controller_node import ControllerNode
 from dynsim_ros.nodes.sensor_node import SensorNode

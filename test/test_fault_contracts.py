@@ -8,8 +8,8 @@ a fault without history, a reset, the fault noise's own stream.
 
 from dynsim_ros.faults.actuator import (
     actuator_parameters, ActuatorFault, ActuatorFaults, check_settings)
+from dynsim_ros.params.spec import ParameterError
 from dynsim_ros.sensors import SensorModel
-from dynsim_ros.settings.params import ParameterError
 import numpy as np
 import pytest
 

@@ -13,8 +13,8 @@ import textwrap
 
 from conftest import catch_up_file, installed
 from dynsim_ros.loop import offline
-from dynsim_ros.loop.evaluation import evaluate
-from dynsim_ros.loop.report import format_report
+from dynsim_ros.loop.judging.evaluation import evaluate
+from dynsim_ros.loop.output.report import format_report
 from dynsim_ros.loop.scenario import load_scenario, ScenarioError
 import pytest
 
@@ -171,7 +171,7 @@ def test_scheduled_fault_reaches_the_running_plant_as_offline(tmp_path):
     path = fault_file(tmp_path, LOST_VALVE, extra='    description: valve lost\n')
     sc = load_scenario('tank_faulty', path=path, duration=3.0,
                        params_files=(catch_up_file(tmp_path, '/tank/tank'),))
-    from dynsim_ros.loop import online
+    from dynsim_ros.loop.online import runner as online
     runs = {'offline': offline.run(sc)}
     runs['online'], health = online.run(sc)
     assert health.healthy, health.problems

@@ -3,8 +3,8 @@
 import math
 
 from dynsim_ros.faults.actuator import actuator_parameters, ActuatorFault, fault_settings
+from dynsim_ros.params.spec import ParameterError, validate_all
 from dynsim_ros.sensors import SensorModel
-from dynsim_ros.settings.params import ParameterError, validate_all
 import pytest
 
 SETTINGS = {'low': -1.0, 'high': 2.0, 'rate': 0.5, 'width': 0.25, 'effectiveness': 0.4}

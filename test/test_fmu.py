@@ -8,7 +8,7 @@ from dynsim_ros.numerics.open_loop import run
 from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.signals import Signal
 from dynsim_ros.numerics.simulation import Simulation
-from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.params.spec import ParameterError
 from dynsim_ros.settings.plant_setup import open_loop_setup
 import numpy as np
 import pytest

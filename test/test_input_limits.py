@@ -15,9 +15,9 @@ from dynsim_ros.models.tank import Tank
 from dynsim_ros.numerics.integrators import HOST_INTEGRATORS, make_integrator
 from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.simulation import Simulation
+from dynsim_ros.params.spec import ParameterError
 from dynsim_ros.runtime.frame_guard import advance_guarded, outputs_guarded
 from dynsim_ros.runtime.input_stream import InputStream
-from dynsim_ros.settings.params import ParameterError
 import numpy as np
 from plant_harness import Harness, T0
 import pytest

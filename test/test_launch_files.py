@@ -3,8 +3,8 @@ The launch files start what the ``loop`` runner starts, checked without launch_r
 
 launch and launch_ros are not installed here, so each
 ``launch/<scenario>.launch.py`` is parsed with :mod:`ast`: it must declare
-the launch arguments of :mod:`dynsim_ros.loop.launching` and build its nodes
-from :func:`~dynsim_ros.loop.launching.launch_nodes` for its own scenario.
+the launch arguments of :mod:`dynsim_ros.loop.online.launching` and build its nodes
+from :func:`~dynsim_ros.loop.online.launching.launch_nodes` for its own scenario.
 That function is ROS-free and is checked here for every argument against
 the scenario (the nodes, names, namespace, remaps and parameters files the
 runner uses) and the clock plan.
@@ -16,8 +16,9 @@ import os
 import pathlib
 
 from conftest import share
-from dynsim_ros.loop import clocked, launching
-from dynsim_ros.loop.launching import LAUNCH_ARGUMENTS, launch_nodes, SETPOINT_NODE
+from dynsim_ros.loop.online import launching
+from dynsim_ros.loop.online.launching import LAUNCH_ARGUMENTS, launch_nodes, SETPOINT_NODE
+from dynsim_ros.loop.scenario import clocked
 from dynsim_ros.loop.scenario import load_scenario, SCENARIO_NAMES
 import pytest
 
@@ -39,7 +40,7 @@ def test_launch_file_returns_the_recipe_of_its_own_scenario(name):
     tree = ast.parse((LAUNCH / f'{name}.launch.py').read_text())
     imports = {(node.module, alias.name) for node in ast.walk(tree)
                if isinstance(node, ast.ImportFrom) for alias in node.names}
-    assert imports == {('dynsim_ros.loop.launching', 'launch_description')}
+    assert imports == {('dynsim_ros.loop.online.launching', 'launch_description')}
     funcs = _functions(tree)
     assert set(funcs) == {'generate_launch_description'}
     [body] = [s for s in funcs['generate_launch_description'].body

@@ -2,7 +2,7 @@
 What the launch files start, started for real: an external controller in lockstep.
 
 launch_ros is not installable here, so each entry of
-:func:`dynsim_ros.loop.launching.launch_nodes` is started as ``ros2 launch``
+:func:`dynsim_ros.loop.online.launching.launch_nodes` is started as ``ros2 launch``
 would start its ``Node``: the executable with ``--ros-args``, the namespace,
 the node name, one ``--params-file`` per parameters entry (a dict as a file
 of its own) and the remaps.  With ``controller:=external clock:=lockstep``
@@ -18,7 +18,7 @@ import sys
 import time
 
 from conftest import installed, REPO
-from dynsim_ros.loop.launching import launch_nodes, SETPOINT_NODE
+from dynsim_ros.loop.online.launching import launch_nodes, SETPOINT_NODE
 from dynsim_ros.nodes.service_calls import call
 import pytest
 import rclpy

@@ -3,7 +3,7 @@
 import math
 
 from dynsim_ros.control import LeadLag, make_controller
-from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.params.spec import ParameterError
 import numpy as np
 import pytest
 from scipy import signal

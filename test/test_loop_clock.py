@@ -5,8 +5,9 @@ import subprocess
 import sys
 
 from conftest import installed
-from dynsim_ros.loop import offline, online
-from dynsim_ros.loop.evaluation import evaluate
+from dynsim_ros.loop import offline
+from dynsim_ros.loop.judging.evaluation import evaluate
+from dynsim_ros.loop.online import runner as online
 from dynsim_ros.loop.scenario import load_scenario, SCENARIO_NAMES
 import numpy as np
 import pytest

@@ -9,8 +9,8 @@ doc/loop.md: plant frames every 10 ms, a step at 0.995 s judged for 2 s
 import subprocess
 import sys
 
-from dynsim_ros.loop.health import assess, input_fed, latencies
-from dynsim_ros.loop.traces import Series, Trace
+from dynsim_ros.loop.judging.health import assess, input_fed, latencies
+from dynsim_ros.loop.judging.traces import Series, Trace
 import numpy as np
 import pytest
 
@@ -150,6 +150,6 @@ def test_input_fed_once_its_age_is_a_number():
 
 def test_the_health_module_imports_no_rclpy():
     """The analytics are ROS-free: importing them loads no rclpy."""
-    code = ('import sys, dynsim_ros.loop.health, dynsim_ros.runtime.diagnostics; '
+    code = ('import sys, dynsim_ros.loop.judging.health, dynsim_ros.runtime.diagnostics; '
             "sys.exit('rclpy' in sys.modules)")
     assert subprocess.run([sys.executable, '-c', code]).returncode == 0

@@ -13,7 +13,7 @@ import subprocess
 
 from conftest import installed, share
 from dynsim_ros.loop import offline
-from dynsim_ros.loop.evaluation import evaluate
+from dynsim_ros.loop.judging.evaluation import evaluate
 from dynsim_ros.loop.scenario import load_scenario, SCENARIO_NAMES, ScenarioError
 from dynsim_ros.metrics import step_info
 import numpy as np

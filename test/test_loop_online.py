@@ -41,9 +41,10 @@ import re
 import subprocess
 
 from conftest import installed, LOADED_CATCH_UP
-from dynsim_ros.loop import offline, online
-from dynsim_ros.loop.evaluation import evaluate
-from dynsim_ros.loop.processes import OnlineError
+from dynsim_ros.loop import offline
+from dynsim_ros.loop.judging.evaluation import evaluate
+from dynsim_ros.loop.online import runner as online
+from dynsim_ros.loop.online.processes import OnlineError
 from dynsim_ros.loop.scenario import load_scenario
 import numpy as np
 import pytest

@@ -15,7 +15,7 @@ import threading
 import time
 
 from conftest import catch_up_file
-from dynsim_ros.loop import online
+from dynsim_ros.loop.online import runner as online
 from dynsim_ros.loop.scenario import load_scenario
 import numpy as np
 import pytest

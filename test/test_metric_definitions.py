@@ -11,9 +11,9 @@ judges them: the step from the setpoint, the band from ``settling_threshold``.
 import dataclasses
 import math
 
-from dynsim_ros.loop.evaluation import evaluate, EvaluationError, verdicts
+from dynsim_ros.loop.judging.evaluation import evaluate, EvaluationError, verdicts
+from dynsim_ros.loop.judging.traces import Series, Trace
 from dynsim_ros.loop.scenario import load_scenario
-from dynsim_ros.loop.traces import Series, Trace
 from dynsim_ros.metrics import crossing_time, peak_abs, step_info
 import pytest
 

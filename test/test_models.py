@@ -17,7 +17,7 @@ from dynsim_ros.models.two_tank import TwoTank
 from dynsim_ros.numerics.integrators import IntegratorError, make_integrator
 from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.simulation import Simulation
-from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.params.spec import ParameterError
 import numpy as np
 import pytest
 from scipy import linalg, signal

@@ -1,7 +1,7 @@
 """ROS 2 parameter files read without ROS: block selection, errors and --set values."""
 
-from dynsim_ros.settings.paramfile import load_parameters, matches, ParamFileError, parse_set
-from dynsim_ros.settings.paramfile import read_blocks
+from dynsim_ros.params.paramfile import load_parameters, matches, ParamFileError, parse_set
+from dynsim_ros.params.paramfile import read_blocks
 import pytest
 
 FILE = """\

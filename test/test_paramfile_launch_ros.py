@@ -6,7 +6,7 @@ get dict parameters of every type (launch_ros writes each dict to a
 ``/tmp/launch_params_*`` file with ``yaml.dump``, lists tagged
 ``!!python/tuple``).  The node is ``param_probe.py``, plain rclpy: it prints
 the text of each file it was given and every value rcl parsed from them.
-Our reader (``dynsim_ros.settings.paramfile``) must give the same values and
+Our reader (``dynsim_ros.params.paramfile``) must give the same values and
 types from the same text.  Files written by hand cover the spellings
 launch_ros does not write; files rcl refuses keep our one-line error.
 """
@@ -20,7 +20,7 @@ import sys
 import time
 
 from conftest import installed
-from dynsim_ros.settings.paramfile import load_parameters, ParamFileError, read_blocks
+from dynsim_ros.params.paramfile import load_parameters, ParamFileError, read_blocks
 import pytest
 
 PROBE = pathlib.Path(__file__).resolve().parent / 'param_probe.py'

@@ -3,7 +3,7 @@
 import math
 
 from dynsim_ros.control import make_controller, PID
-from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.params.spec import ParameterError
 import pytest
 
 

@@ -239,7 +239,7 @@ def test_reset_restarts_a_stuck_actuator_from_the_next_sample(tank):
     assert tank.node.get_parameter('inflow.fault').value == 'stuck'
 
 
-# ---------------------------------------------------------- recording/recorder.py
+# ---------------------------------------------------------- nodes/recorder.py
 
 def test_a_recorded_message_logs_its_reception_time(ros, tmp_path):
     """

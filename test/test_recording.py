@@ -19,8 +19,8 @@ import time
 
 from conftest import catch_up_file, installed
 from dynsim_ros.loop import offline
-from dynsim_ros.loop.evaluation import evaluate
-from dynsim_ros.loop.plots import plot_run, PlotError
+from dynsim_ros.loop.judging.evaluation import evaluate
+from dynsim_ros.loop.output.plots import plot_run, PlotError
 from dynsim_ros.loop.scenario import load_scenario
 from dynsim_ros.recording.bag import BagWriter, read_bag
 from dynsim_ros.recording.msgdefs import message_definition, SEPARATOR, type_hash

@@ -38,7 +38,7 @@ import time
 
 from builtin_interfaces.msg import Time
 from conftest import LOADED_CATCH_UP, REPO, spare_domains
-from dynsim_ros.loop.launching import launch_nodes, paused_launch
+from dynsim_ros.loop.online.launching import launch_nodes, paused_launch
 from dynsim_ros.loop.scenario import load_scenario
 import pytest
 from rcl_interfaces.srv import GetParameters

@@ -12,8 +12,9 @@ import math
 import subprocess
 
 from conftest import installed, REPO
-from dynsim_ros.loop import offline, results
-from dynsim_ros.loop.evaluation import evaluate
+from dynsim_ros.loop import offline
+from dynsim_ros.loop.judging.evaluation import evaluate
+from dynsim_ros.loop.output import results
 from dynsim_ros.loop.scenario import (load, LOOP_DEFAULTS, LOOP_KEYS, SCENARIO_NAMES,
                                       ScenarioError, SPEC_KEYS)
 import numpy as np

@@ -12,8 +12,8 @@ standard errors for the sample sizes.
 
 import math
 
+from dynsim_ros.params.spec import ParameterError
 from dynsim_ros.sensors import SensorModel
-from dynsim_ros.settings.params import ParameterError
 import numpy as np
 import pytest
 

@@ -11,7 +11,7 @@ defaults hold: a traceback for SIGINT, death for SIGTERM), which no Python
 program can change.
 
 Whole systems run as a launch file starts them (the recipe of
-:func:`dynsim_ros.loop.launching.launch_nodes`: clock none, paced and
+:func:`dynsim_ros.loop.online.launching.launch_nodes`: clock none, paced and
 lockstep, our controller or the setpoint node of an external one), plus
 ``record``, ``plant_host``, ``lti_plant`` and ``fmu_plant``, each system in
 a ROS domain of its own, several at once.  Every process gets its own
@@ -32,7 +32,7 @@ import tempfile
 import time
 
 from conftest import installed, share, spare_domains
-from dynsim_ros.loop.launching import launch_nodes
+from dynsim_ros.loop.online.launching import launch_nodes
 import pytest
 import yaml
 

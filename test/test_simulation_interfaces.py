@@ -14,10 +14,11 @@ import sys
 import time
 
 from conftest import installed
-from dynsim_ros.loop import clocked, offline, online
-from dynsim_ros.loop.monitor import MonitorThread
-from dynsim_ros.loop.processes import command_line, NodeProcess
-from dynsim_ros.loop.scenario import load_scenario, NodeLaunch
+from dynsim_ros.loop import offline
+from dynsim_ros.loop.judging import verdict
+from dynsim_ros.loop.online.monitor import MonitorThread
+from dynsim_ros.loop.online.processes import command_line, NodeProcess
+from dynsim_ros.loop.scenario import clocked, load_scenario, NodeLaunch
 import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
@@ -344,7 +345,7 @@ def test_100_lockstep_step_simulation_steps_give_the_offline_trace(tmp_path):
         while any(len(records[k]) < n for k, n in want.items()):
             assert time.monotonic() < deadline, {k: len(records[k]) for k in want}
             time.sleep(0.05)
-        trace = online.judge(scenario, records, 0.0, None, plan=plan)[0]
+        trace = verdict.judge(scenario, records, 0.0, None, plan=plan)[0]
         goal = client.ask(op='goal', steps=10)
         assert goal['status'] == 4 and goal['feedback'][-1] == [10, 0]
         # STOPPED in lockstep: the participants catch up, the plant resets, time goes back.

@@ -1,7 +1,7 @@
 """Tests of the transfer-function controller against independent discretisations."""
 
 from dynsim_ros.control import make_controller, TransferFunction
-from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.params.spec import ParameterError
 import numpy as np
 from numpy.polynomial import polynomial as P
 import pytest

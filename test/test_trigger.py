@@ -12,7 +12,7 @@ from dynsim_ros.loop import offline
 from dynsim_ros.loop.scenario import load_scenario
 from dynsim_ros.nodes.controller_node import ControllerNode
 from dynsim_ros.nodes.sensor_node import SensorNode
-from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.params.spec import ParameterError
 from dynsim_ros.settings.sensor import all_parameters
 import numpy as np
 from plant_harness import spin_for, spin_until

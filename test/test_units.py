@@ -4,7 +4,7 @@ SI units of the plants' signals: every one has a unit, and the units fit the equ
 The expected units are written here from the physics (a level is a length,
 a flow a volume per second, a force in newtons, an angle in radians).  The
 dimension check multiplies the signal units the models declare with the
-units of their parameters (:class:`dynsim_ros.settings.params.Param`, declared
+units of their parameters (:class:`dynsim_ros.params.spec.Param`, declared
 independently) through each model's equations, e.g. ``m x'' = f`` for the
 table, and compares the two sides in the base units kg, m, s and rad.  The
 report test runs two scenarios offline and reads the numbers back with
@@ -16,8 +16,8 @@ from fractions import Fraction
 import re
 
 from dynsim_ros.loop import offline
-from dynsim_ros.loop.evaluation import evaluate
-from dynsim_ros.loop.report import format_report
+from dynsim_ros.loop.judging.evaluation import evaluate
+from dynsim_ros.loop.output.report import format_report
 from dynsim_ros.loop.scenario import load_scenario
 from dynsim_ros.models import MODELS
 import pytest

@@ -9,7 +9,7 @@ runs that passed in one colour and the others in another.
 """
 
 from dynsim_ros.campaign import table as tables
-from dynsim_ros.loop.plots import _label, _save, plot_format
+from dynsim_ros.loop.output.plots import _label, _save, plot_format
 import numpy as np
 
 #: Points of the envelope's time grid.
@@ -55,7 +55,7 @@ def plot_campaign(path, campaign, outcome):
 
     Raises
     ------
-    dynsim_ros.loop.plots.PlotError
+    dynsim_ros.loop.output.plots.PlotError
         For an unknown extension or a file that cannot be written.
 
     """

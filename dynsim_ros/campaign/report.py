@@ -3,7 +3,7 @@
 import math
 
 from dynsim_ros.campaign import table as tables
-from dynsim_ros.loop.evaluation import COMMAND_RANGE, METRIC_REQUIREMENTS
+from dynsim_ros.loop.judging.evaluation import COMMAND_RANGE, METRIC_REQUIREMENTS
 
 #: Problems of runs that were not healthy listed in the summary, at most.
 PROBLEMS_SHOWN = 5

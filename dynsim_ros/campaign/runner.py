@@ -4,9 +4,9 @@ One run of a campaign, by its index: what a worker does.
 :func:`run_one` writes the run's parameters file
 (:meth:`~dynsim_ros.campaign.spec.Campaign.overrides`) and runs the scenario
 with it as ``loop`` does: ``offline`` in this process (the offline loop,
-:mod:`dynsim_ros.loop.offline`, judged by :func:`~dynsim_ros.loop.evaluation.evaluate`),
+:mod:`dynsim_ros.loop.offline`, judged by :func:`~dynsim_ros.loop.judging.evaluation.evaluate`),
 ``lockstep`` as a ``loop --clock lockstep`` process in a ROS domain of its
-own (:mod:`dynsim_ros.loop.domains`).  Its answer is the run's ``loop --json``
+own (:mod:`dynsim_ros.loop.online.domains`).  Its answer is the run's ``loop --json``
 record, so a run's numbers are those ``campaign FILE --run INDEX`` prints.
 :func:`run_chunk` runs several (one task of a worker).  A scenario file
 travels as its text and is written next to the run's parameters file, so a
@@ -18,10 +18,11 @@ import pathlib
 import tempfile
 
 from dynsim_ros.campaign.spec import write_overrides
-from dynsim_ros.loop import offline, results
-from dynsim_ros.loop.evaluation import evaluate, EvaluationError
+from dynsim_ros.loop import offline
+from dynsim_ros.loop.judging.evaluation import evaluate, EvaluationError
+from dynsim_ros.loop.output import results
 from dynsim_ros.loop.scenario import load, scenario_name, ScenarioError
-from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.params.spec import ParameterError
 
 #: ``loop``'s exit status of a configuration error and of a run that was not healthy.
 CONFIG_ERROR, UNHEALTHY = 2, 3
@@ -83,8 +84,8 @@ def _offline(scenario_arg, params, duration, response):
 
 def _lockstep(campaign, index, scenario_arg, params, response, directory):
     """Run one ``loop --clock lockstep`` process in a domain of its own."""
-    from dynsim_ros.loop.domains import allocate, NoFreeDomain
-    from dynsim_ros.testing import LoopError, run_loop
+    from dynsim_ros.loop.online.domains import allocate, NoFreeDomain
+    from dynsim_ros.loop.online.loop_run import LoopError, run_loop
     name = scenario_name(scenario_arg)
     try:
         domain, lock = allocate()

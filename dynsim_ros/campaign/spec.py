@@ -19,12 +19,12 @@ import math
 import pathlib
 import zlib
 
-from dynsim_ros.loop import fault_schedule
+from dynsim_ros.loop.scenario import fault_schedule
 from dynsim_ros.loop.scenario import is_scenario_file, load, LOOP_BLOCK, node_names, \
     node_specs, ScenarioError
+from dynsim_ros.params.spec import ParameterError
 from dynsim_ros.runtime.diagnostics import CONTROLLER, PLANT, SENSOR, SIGNAL
 from dynsim_ros.settings import plant as plant_settings
-from dynsim_ros.settings.params import ParameterError
 import numpy as np
 import yaml
 

@@ -17,7 +17,7 @@ import csv
 import math
 import pathlib
 
-from dynsim_ros.loop.evaluation import COMMAND_RANGE, METRIC_REQUIREMENTS
+from dynsim_ros.loop.judging.evaluation import COMMAND_RANGE, METRIC_REQUIREMENTS
 import numpy as np
 
 #: Prefixes of the metric and requirement columns.

@@ -97,7 +97,7 @@ def rerun(campaign, index, plot=None):
         params = write_overrides(campaign, index, tmp)
         argv = _loop_argv(campaign, index, params)
         if campaign.mode == 'lockstep':
-            from dynsim_ros.loop.domains import allocate, NoFreeDomain
+            from dynsim_ros.loop.online.domains import allocate, NoFreeDomain
             try:
                 domain, lock = allocate()
             except NoFreeDomain as err:
@@ -139,7 +139,7 @@ def _check_options(args, p):
         p.error('--run INDEX runs one run here: it takes neither --workers, --scheduler nor '
                 '--out')
     if args.plot:
-        from dynsim_ros.loop.plots import plot_format, PlotError
+        from dynsim_ros.loop.output.plots import plot_format, PlotError
         try:
             plot_format(args.plot)
         except PlotError as err:
@@ -195,7 +195,7 @@ def main(argv=None):
               f'{pathlib.Path(args.out) / "runs.parquet"}', flush=True)
     if args.plot:
         from dynsim_ros.campaign.plots import plot_campaign
-        from dynsim_ros.loop.plots import PlotError
+        from dynsim_ros.loop.output.plots import PlotError
         try:
             plot_campaign(args.plot, campaign, outcome)
         except PlotError as err:

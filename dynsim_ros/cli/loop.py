@@ -13,8 +13,9 @@ Usage::
 the path of a scenario file (``doc/scenario.md``).  Without ``--offline``
 each scenario runs in real time: its plant, sensor and controller (and
 signal) nodes are started as processes in the namespace ``/<scenario>`` and
-recorded over their topics (:mod:`dynsim_ros.loop.online`).  With ``--offline`` the same loop runs
-without ROS, as fast as it can (:mod:`dynsim_ros.loop.offline`).  Manual:
+recorded over their topics (:mod:`dynsim_ros.loop.online.runner`).  With
+``--offline`` the same loop runs without ROS, as fast as it can
+(:mod:`dynsim_ros.loop.offline`).  Manual:
 ``doc/loop.md``.
 
 ``--duration`` sets the seconds judged after the step; ``--params-file``
@@ -56,15 +57,17 @@ import sys
 import time
 
 from dynsim_ros.cli.common import OneLineParser
-from dynsim_ros.loop import clocked, offline, results
-from dynsim_ros.loop.evaluation import evaluate, EvaluationError
-from dynsim_ros.loop.report import format_report, format_summary
+from dynsim_ros.loop import offline
+from dynsim_ros.loop.judging.evaluation import evaluate, EvaluationError
+from dynsim_ros.loop.output import results
+from dynsim_ros.loop.output.report import format_report, format_summary
+from dynsim_ros.loop.scenario import clocked
 from dynsim_ros.loop.scenario import (
     FAULT_SCENARIO_NAMES, is_scenario_file, load, scenario_name, SCENARIO_NAMES, ScenarioError)
 from dynsim_ros.nodes import stop as stop_signals
 from dynsim_ros.optional import MissingLibrary, require
+from dynsim_ros.params.spec import ParameterError
 from dynsim_ros.settings.clock import RTF_MAX, RTF_MIN
-from dynsim_ros.settings.params import ParameterError
 
 OK, SPEC_FAILED, CONFIG_ERROR, UNHEALTHY, INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -153,7 +156,7 @@ def _per_scenario(path, name, several):
 
 def plot(path, scenario, trace, evaluation, health=None):
     """Draw a run into ``path`` (with the passive response of a disturbance scenario)."""
-    from dynsim_ros.loop.plots import plot_run
+    from dynsim_ros.loop.output.plots import plot_run
     passive = None
     if scenario.disturbance_input:
         passive = offline.run(scenario, transport='none', controller_on=False)
@@ -185,8 +188,8 @@ def _run_one(name, args, several=False):
         if args.offline:
             trace = offline.run(scenario, transport=args.transport)
         else:
-            from dynsim_ros.loop import online
-            from dynsim_ros.loop.processes import OnlineError
+            from dynsim_ros.loop.online import runner as online
+            from dynsim_ros.loop.online.processes import OnlineError
             writer = None
             if record:
                 from dynsim_ros.recording.bag import BagError, BagWriter
@@ -213,7 +216,7 @@ def _run_one(name, args, several=False):
         return _fail(name, CONFIG_ERROR, str(err))
     _print(format_report(scenario, trace, evaluation, health, setup))
     if args.plot:
-        from dynsim_ros.loop.plots import PlotError
+        from dynsim_ros.loop.output.plots import PlotError
         path = _per_scenario(args.plot, label, several)
         try:
             plot(path, scenario, trace, evaluation, health)
@@ -271,7 +274,7 @@ def main(argv=None):
         p.error('--offline runs our own nodes without ROS: it takes neither --clock nor '
                 '--controller external nor --controller-command')
     if args.controller_command is not None:
-        from dynsim_ros.loop.processes import command_argv
+        from dynsim_ros.loop.online.processes import command_argv
         try:
             command_argv(args.controller_command)
         except ValueError as err:
@@ -289,7 +292,7 @@ def main(argv=None):
     except MissingLibrary as err:
         p.error(str(err))
     if args.plot:
-        from dynsim_ros.loop.plots import plot_format, PlotError
+        from dynsim_ros.loop.output.plots import plot_format, PlotError
         try:
             plot_format(args.plot)
         except PlotError as err:

@@ -83,7 +83,7 @@ def _record(args, argv, writer, stop):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
     from dynsim_ros.nodes.common import shutdown, STOP_LATENCY
-    from dynsim_ros.recording.recorder import Recorder
+    from dynsim_ros.nodes.recorder import Recorder
     context = Context()
     rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
     try:

@@ -16,10 +16,10 @@ import sys
 from dynsim_ros.cli.common import one_line, OneLineParser
 from dynsim_ros.cli.loop import CONFIG_ERROR, OK, plot, SPEC_FAILED, UNHEALTHY
 from dynsim_ros.loop import offline
-from dynsim_ros.loop.evaluation import evaluate, EvaluationError
-from dynsim_ros.loop.report import format_report
+from dynsim_ros.loop.judging.evaluation import evaluate, EvaluationError
+from dynsim_ros.loop.output.report import format_report
 from dynsim_ros.optional import MissingLibrary, require
-from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.params.spec import ParameterError
 
 PROG = 'report'
 
@@ -63,15 +63,16 @@ def main(argv=None):
             require('matplotlib', 'report --plot')
     except MissingLibrary as err:
         p.error(str(err))
-    from dynsim_ros.loop.plots import plot_format, PlotError
+    from dynsim_ros.loop.output.plots import plot_format, PlotError
     if args.plot:
         try:
             plot_format(args.plot)
         except PlotError as err:
             p.error(str(err))
-    from dynsim_ros.loop.replay import read_run, ReplayError, RUN_END_RECORD, scenario_from_bag
+    from dynsim_ros.loop.online.replay import read_run, ReplayError, scenario_from_bag
     from dynsim_ros.loop.scenario import ScenarioError
     from dynsim_ros.recording.bag import BagError, read_bag
+    from dynsim_ros.recording.run_record import RUN_END_RECORD
     try:
         messages, metadata, complete = read_bag(args.bag)
         scenario = scenario_from_bag(metadata, args.scenario, args.params_file, args.duration)

@@ -26,14 +26,14 @@ import os
 import sys
 
 from dynsim_ros.cli.common import one_line, plant_parser
-from dynsim_ros.loop.plots import plot_format, plot_open_loop
+from dynsim_ros.loop.output.plots import plot_format, plot_open_loop
 from dynsim_ros.numerics.open_loop import frame_count, input_function, run, whole_frames
 from dynsim_ros.numerics.policies import POLICY_NAMES
 from dynsim_ros.numerics.signals import FORMS, Signal
 from dynsim_ros.optional import require
+from dynsim_ros.params.paramfile import load_parameters, parse_set
+from dynsim_ros.params.spec import Param
 from dynsim_ros.settings import plant as plant_settings
-from dynsim_ros.settings.paramfile import load_parameters, parse_set
-from dynsim_ros.settings.params import Param
 from dynsim_ros.settings.plant_setup import setup_plant
 import numpy as np
 

@@ -10,7 +10,7 @@ from dynsim_ros.control.base import COMMON_PARAMETERS, Controller
 from dynsim_ros.control.lead_lag import LeadLag
 from dynsim_ros.control.pid import PID
 from dynsim_ros.control.transfer_function import TransferFunction
-from dynsim_ros.settings.params import lookup
+from dynsim_ros.params.spec import lookup
 
 CONTROLLER_TYPES = {cls.name: cls for cls in (PID, LeadLag, TransferFunction)}
 
@@ -39,7 +39,7 @@ def make_controller(type, values=None):  # noqa: A002 (the name the node paramet
     ------
     ValueError
         For an unknown type; the message lists the valid types.
-    dynsim_ros.settings.params.ParameterError
+    dynsim_ros.params.spec.ParameterError
         For a bad parameter.
 
     """

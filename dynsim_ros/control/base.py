@@ -14,7 +14,7 @@ the same objects.
 
 import math
 
-from dynsim_ros.settings.params import Param, ParameterError, validate_all
+from dynsim_ros.params.spec import Param, ParameterError, validate_all
 
 #: The parameters every controller type has.
 COMMON_PARAMETERS = (
@@ -30,7 +30,7 @@ class Controller:
     Base class of every discrete controller.
 
     Subclasses set ``name`` (the type name) and ``parameters`` (``COMMON_PARAMETERS`` plus
-    their own :class:`dynsim_ros.settings.params.Param` specs) and implement
+    their own :class:`dynsim_ros.params.spec.Param` specs) and implement
     :meth:`design`, :meth:`reset`, :meth:`_step` and, where the state must
     be adapted to new parameters, :meth:`_retuned`.
 
@@ -41,7 +41,7 @@ class Controller:
 
     Raises
     ------
-    dynsim_ros.settings.params.ParameterError
+    dynsim_ros.params.spec.ParameterError
         For an unknown parameter or a value that is not allowed.
 
     Attributes
@@ -84,7 +84,7 @@ class Controller:
 
         Raises
         ------
-        dynsim_ros.settings.params.ParameterError
+        dynsim_ros.params.spec.ParameterError
             For an unknown parameter, a bad value or inconsistent values.
 
         """
@@ -106,7 +106,7 @@ class Controller:
 
         Raises
         ------
-        dynsim_ros.settings.params.ParameterError
+        dynsim_ros.params.spec.ParameterError
             For values that are allowed one by one but not together.
 
         """
@@ -160,7 +160,7 @@ class Controller:
 
         Raises
         ------
-        dynsim_ros.settings.params.ParameterError
+        dynsim_ros.params.spec.ParameterError
             For an unknown or read-only parameter or a value that is not allowed.
 
         """

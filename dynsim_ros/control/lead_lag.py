@@ -26,7 +26,7 @@ clamping alone does not wind up).
 import math
 
 from dynsim_ros.control.base import COMMON_PARAMETERS, Controller
-from dynsim_ros.settings.params import Param
+from dynsim_ros.params.spec import Param
 
 
 class LeadLag(Controller):

@@ -39,7 +39,7 @@ P or PD controller after a bumpless transfer.
 """
 
 from dynsim_ros.control.base import COMMON_PARAMETERS, Controller
-from dynsim_ros.settings.params import Param
+from dynsim_ros.params.spec import Param
 
 ANTI_WINDUP = ('back_calculation', 'conditional', 'none')
 

@@ -29,7 +29,7 @@ the past errors and outputs, so new coefficients act on the same history.
 import warnings
 
 from dynsim_ros.control.base import COMMON_PARAMETERS, Controller
-from dynsim_ros.settings.params import Param, ParameterError
+from dynsim_ros.params.spec import Param, ParameterError
 import numpy as np
 
 METHODS = ('tustin', 'zoh', 'backward_euler', 'discrete')
@@ -52,7 +52,7 @@ def discretize(numerator, denominator, sample_time, method):
 
     Raises
     ------
-    dynsim_ros.settings.params.ParameterError
+    dynsim_ros.params.spec.ParameterError
         For an empty or zero denominator, an improper continuous transfer
         function or a discrete one with ``a0 = 0``.
 

@@ -26,7 +26,7 @@ The node parameters of input ``<input>`` are :func:`actuator_parameters`:
 
 import math
 
-from dynsim_ros.settings.params import NO_LIMIT, Param, ParameterError
+from dynsim_ros.params.spec import NO_LIMIT, Param, ParameterError
 import numpy as np
 
 #: The actuator fault kinds, ``none`` first.

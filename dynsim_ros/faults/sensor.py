@@ -22,7 +22,7 @@ A measurement that is not there (delay line filling, random dropout) stays
 absent, except that a ``stuck`` sensor keeps reporting its held value.
 """
 
-from dynsim_ros.settings.params import Param
+from dynsim_ros.params.spec import Param
 
 #: The sensor fault kinds, ``none`` first.
 SENSOR_FAULTS = ('none', 'stuck', 'offset', 'drift', 'gain', 'noise', 'dropout', 'spike')

@@ -15,7 +15,7 @@ from dynsim_ros.models.lti import LTI
 from dynsim_ros.models.table import Table
 from dynsim_ros.models.tank import Tank
 from dynsim_ros.models.two_tank import TwoTank
-from dynsim_ros.settings.params import lookup
+from dynsim_ros.params.spec import lookup
 
 MODELS = {cls.name: cls for cls in (Tank, TwoTank, Table, AircraftPitch, LTI, FMUModel)}
 
@@ -43,7 +43,7 @@ def make_model(name, values=None):
     ------
     ValueError
         For an unknown name; the message lists the valid names.
-    dynsim_ros.settings.params.ParameterError
+    dynsim_ros.params.spec.ParameterError
         For a bad parameter.
 
     """

@@ -31,7 +31,7 @@ deflection limit is clipped by the actuator.
 import math
 
 from dynsim_ros.models.base import input_limit, Model
-from dynsim_ros.settings.params import Param, ParameterError
+from dynsim_ros.params.spec import Param, ParameterError
 import numpy as np
 
 _AIRFRAME_A = (-0.313, 56.7, 0.0,

@@ -8,7 +8,7 @@ every step (a tank level never below zero, never above the rim).  Linear
 models also give ``A, B, C, D``; every model can be linearised.
 """
 
-from dynsim_ros.settings.params import Param, validate_all
+from dynsim_ros.params.spec import Param, validate_all
 import numpy as np
 
 
@@ -28,7 +28,7 @@ class Model:
     Base class of every plant model.
 
     Subclasses set ``name`` and ``parameters`` (a tuple of
-    :class:`dynsim_ros.settings.params.Param`), set ``state_names``, ``input_names``
+    :class:`dynsim_ros.params.spec.Param`), set ``state_names``, ``input_names``
     and ``output_names`` in :meth:`configure` (they may depend on the
     parameters) and implement :meth:`f`, :meth:`g` and :meth:`initial_state`.
 
@@ -47,7 +47,7 @@ class Model:
 
     Raises
     ------
-    dynsim_ros.settings.params.ParameterError
+    dynsim_ros.params.spec.ParameterError
         For an unknown parameter or a value that is not allowed.
 
     """
@@ -86,7 +86,7 @@ class Model:
 
         Raises
         ------
-        dynsim_ros.settings.params.ParameterError
+        dynsim_ros.params.spec.ParameterError
             When the values that decide the parameters are not allowed.
 
         """

@@ -11,7 +11,7 @@ The model's states, inputs, outputs and parameters come from the FMU's
   ``fmu_cosimulation``); the plant has no states of its own.
 
 Variable names become ROS names by :func:`ros_name`.  Every problem with
-the file is a :class:`~dynsim_ros.settings.params.ParameterError` of
+the file is a :class:`~dynsim_ros.params.spec.ParameterError` of
 ``fmu_path``.  fmpy is imported on first use, so the other plants do not
 need it.
 """
@@ -27,7 +27,7 @@ import zipfile
 
 from dynsim_ros.models.base import Model
 from dynsim_ros.optional import require
-from dynsim_ros.settings.params import Param, ParameterError
+from dynsim_ros.params.spec import Param, ParameterError
 import numpy as np
 
 #: The parameter that names the FMU file (read-only in a node).

@@ -23,7 +23,7 @@ Each input ``i`` takes samples in ``[-max_inputs[i], max_inputs[i]]``
 import re
 
 from dynsim_ros.models.base import Model
-from dynsim_ros.settings.params import Param, ParameterError
+from dynsim_ros.params.spec import Param, ParameterError
 import numpy as np
 
 _NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*\Z')

@@ -10,7 +10,7 @@ k = 45 lbf/ft, c = 4 lbf s/ft): see ``config/table_example_2_2.yaml``.
 """
 
 from dynsim_ros.models.base import input_limit, Model
-from dynsim_ros.settings.params import Param
+from dynsim_ros.params.spec import Param
 import numpy as np
 
 

@@ -10,7 +10,7 @@ as the ``spill`` output.
 import math
 
 from dynsim_ros.models.base import input_limit, Model
-from dynsim_ros.settings.params import Param, ParameterError
+from dynsim_ros.params.spec import Param, ParameterError
 import numpy as np
 
 

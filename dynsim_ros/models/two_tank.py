@@ -20,7 +20,7 @@ example 2.9 values of ``config/two_tank_example_2_9.yaml`` in SI.
 
 from dynsim_ros.models.base import input_limit, Model
 from dynsim_ros.models.tank import MAX_INFLOW
-from dynsim_ros.settings.params import Param
+from dynsim_ros.params.spec import Param
 import numpy as np
 
 #: 1 ft^2 in m^2 and 1 ft per ft^3/min in s/m^2 (spec section 10).

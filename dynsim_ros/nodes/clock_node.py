@@ -17,13 +17,13 @@ from dynsim_ros.nodes.diagnostics import StatusPublisher
 from dynsim_ros.nodes.lockstep import DurableSubscription, LOCKSTEP_QOS
 from dynsim_ros.nodes.service_calls import RESEND_PERIOD
 from dynsim_ros.nodes.simulation_api import MISSING, SimulationApi
+from dynsim_ros.params.spec import ParameterError
 from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.clock import (
     check_plants, Lockstep, NS, Pacer, parse_plants, parse_streams, state_of, StepRequest,
     Steps, to_ns)
 from dynsim_ros.runtime.diagnostics import CLOCK, ClockKeys, input_key, OK, WARN
 from dynsim_ros.settings.clock import CLOCK_PARAMETERS
-from dynsim_ros.settings.params import ParameterError
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node

@@ -2,7 +2,7 @@
 What every dynsim_ros node shares: parameters from specs, and ``main()``.
 
 :class:`ParameterBinding` declares a node's ROS parameters from the core's
-:class:`dynsim_ros.settings.params.Param` specifications (description, allowed range,
+:class:`dynsim_ros.params.spec.Param` specifications (description, allowed range,
 read-only flag), validates every change with the same rule the core uses,
 and rejects a bad change with a reason while the old value stays in force.
 :func:`run_node` is the console-script ``main()``: a user's mistake at start
@@ -17,8 +17,8 @@ import re
 import sys
 
 from dynsim_ros.nodes import stop as stop_signals
-from dynsim_ros.settings.paramfile import ParamFileError, read_blocks, read_yaml
-from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.params.paramfile import ParamFileError, read_blocks, read_yaml
+from dynsim_ros.params.spec import ParameterError
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 import rclpy

@@ -19,9 +19,9 @@ once it is in every reliable reader (:class:`DeliveryNotice`).  See
 from collections import deque
 
 from dynsim_ros.nodes.common import StartupError
+from dynsim_ros.params.spec import ParameterError
 from dynsim_ros.runtime.clock import CountedInput, NS, parse_streams, TickQueue
 from dynsim_ros.runtime.topics import CLOCK, delivered
-from dynsim_ros.settings.params import ParameterError
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks

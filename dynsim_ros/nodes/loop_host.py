@@ -8,7 +8,7 @@ Each ``EXECUTABLE`` (a plant's ``<plant>_plant``, ``sensor``, ``controller``,
 the ROS arguments after ``--ros-args`` apply to every node as they would to
 each process (``-r __ns:=...`` puts them all in one namespace; a remap for
 one node is ``-r NODE:FROM:=TO``).  ``loop --clock lockstep`` runs its nodes
-so (``dynsim_ros/loop/online.py``): the ticks go from node to node inside
+so (``dynsim_ros/loop/online/runner.py``): the ticks go from node to node inside
 one process instead of between processes.  With every node in lockstep
 they spin on rclpy's events executor.  A refused spec or parameter is one
 ``loop_host: error:`` line and exit status 2; Ctrl-C or SIGTERM stop every

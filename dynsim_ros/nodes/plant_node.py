@@ -22,6 +22,8 @@ from dynsim_ros.nodes.common import (
 from dynsim_ros.nodes.diagnostics import StatusPublisher
 from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, publisher, subscription
 from dynsim_ros.nodes.on_demand import publish_value
+from dynsim_ros.params.paramfile import ParamFileError, read_blocks
+from dynsim_ros.params.spec import ParameterError
 from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.diagnostics import input_key, NOT_AVAILABLE, PLANT, PlantKeys
 from dynsim_ros.runtime.frame_guard import advance_guarded, all_finite, outputs_guarded
@@ -31,8 +33,6 @@ from dynsim_ros.runtime.plant_health import (
 from dynsim_ros.runtime.scheduling import Due, FrameScheduler
 from dynsim_ros.runtime.timing_stats import TimingStats
 from dynsim_ros.settings.clock import LOCKSTEP_PARAMETERS
-from dynsim_ros.settings.paramfile import ParamFileError, read_blocks
-from dynsim_ros.settings.params import ParameterError
 from dynsim_ros.settings.plant import all_parameters, fault_parameters
 from dynsim_ros.settings.plant_setup import setup_plant, UNSTABLE_NOTE
 import numpy as np

@@ -27,7 +27,7 @@ from dynsim_ros.numerics.integrators.root_error import (
 from dynsim_ros.numerics.integrators.stability import max_stable_step
 from dynsim_ros.numerics.policies import (
     DEFAULT_POLICY, make_policy, PolicyError, STREAM_POLICIES)
-from dynsim_ros.settings.params import Param
+from dynsim_ros.params.spec import Param
 import numpy as np
 
 #: The target of ``|e|`` (and of the input error ``|G - 1|``); default 0.1 %.

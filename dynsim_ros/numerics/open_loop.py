@@ -13,7 +13,7 @@ value received, and the policy builds the stage inputs from those samples.
 
 import math
 
-from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.params.spec import ParameterError
 import numpy as np
 
 #: Longest run :func:`run` accepts, in frames.

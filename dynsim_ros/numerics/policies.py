@@ -21,7 +21,7 @@ with :meth:`InputPolicy.record`, then the integrator calls
 """
 
 from dynsim_ros.numerics.integrators import INTEGRATORS
-from dynsim_ros.settings.params import lookup
+from dynsim_ros.params.spec import lookup
 import numpy as np
 
 

@@ -68,7 +68,7 @@ from dynsim_ros.numerics.integrators import INTEGRATORS, make_integrator
 from dynsim_ros.numerics.integrators.stability import ray_limit
 from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.simulation import Simulation
-from dynsim_ros.settings.params import NO_LIMIT, Param, ParameterError, validate_all
+from dynsim_ros.params.spec import NO_LIMIT, Param, ParameterError, validate_all
 import numpy as np
 
 #: Tolerance, in samples, for ``delay`` to count as a whole number of samples.
@@ -127,7 +127,7 @@ class SensorModel:
 
     Raises
     ------
-    dynsim_ros.settings.params.ParameterError
+    dynsim_ros.params.spec.ParameterError
         For an unknown parameter, a value that is not allowed, or a
         combination that is not (``min_value >= max_value``, a ``delay`` that
         is not a whole number of samples, an integrator unstable on the lag).
@@ -187,7 +187,7 @@ class SensorModel:
 
         Raises
         ------
-        dynsim_ros.settings.params.ParameterError
+        dynsim_ros.params.spec.ParameterError
             As for the constructor.
 
         """
@@ -207,7 +207,7 @@ class SensorModel:
 
         Raises
         ------
-        dynsim_ros.settings.params.ParameterError
+        dynsim_ros.params.spec.ParameterError
             When ``delay`` is not a whole multiple of ``sample_time``.
 
         """
@@ -247,7 +247,7 @@ class SensorModel:
 
         Raises
         ------
-        dynsim_ros.settings.params.ParameterError
+        dynsim_ros.params.spec.ParameterError
             For a value or combination that is not allowed, or a change of a
             read-only parameter (``sample_time``, ``seed``, ``delay``); then
             nothing changes.

@@ -8,7 +8,7 @@ seconds (:func:`dynsim_ros.runtime.clock.parse_stream`): one message per
 instant ``OFFSET + k PERIOD`` after the clock's start.
 """
 
-from dynsim_ros.settings.params import Param
+from dynsim_ros.params.spec import Param
 
 #: Clock modes: wall-clock paced ticks, or ticks that wait for every participant.
 CLOCK_MODES = ('paced', 'lockstep')

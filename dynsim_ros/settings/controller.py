@@ -2,7 +2,7 @@
 
 from dynsim_ros.control import controller_class, CONTROLLER_TYPES
 from dynsim_ros.numerics.signals import FORMS, Signal
-from dynsim_ros.settings.params import Param, ParameterError
+from dynsim_ros.params.spec import Param, ParameterError
 from dynsim_ros.settings.trigger import trigger_parameter
 
 #: The controller type, read first (it decides the other parameters).
@@ -49,7 +49,7 @@ def setpoint_signal(spec):
 
     Raises
     ------
-    dynsim_ros.settings.params.ParameterError
+    dynsim_ros.params.spec.ParameterError
         Naming ``setpoint_profile`` when ``spec`` is not empty nor a valid SPEC.
 
     """

@@ -12,8 +12,8 @@ from dynsim_ros.faults.actuator import ACTUATOR_FAULT_KEYS, actuator_parameters
 from dynsim_ros.models import model_class
 from dynsim_ros.numerics.integrators import INTEGRATORS
 from dynsim_ros.numerics.policies import DEFAULT_POLICY, STREAM_POLICIES
+from dynsim_ros.params.spec import Param, validate_all
 from dynsim_ros.runtime import topics
-from dynsim_ros.settings.params import Param, validate_all
 
 #: Parameters of the node itself (the model's come first).
 NODE_PARAMETERS = (
@@ -148,7 +148,7 @@ def validate(plant, values):
 
     Raises
     ------
-    dynsim_ros.settings.params.ParameterError
+    dynsim_ros.params.spec.ParameterError
         For an unknown name or a value that is not allowed.
 
     """

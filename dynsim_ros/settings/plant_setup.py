@@ -28,7 +28,7 @@ from dynsim_ros.numerics.integrators.stability import check_step, StabilityError
 from dynsim_ros.numerics.open_loop import input_function
 from dynsim_ros.numerics.policies import make_policy
 from dynsim_ros.numerics.simulation import Simulation
-from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.params.spec import ParameterError
 from dynsim_ros.settings.plant import DEFAULTS, node_parameters, RESERVED_NAMES
 import numpy as np
 
@@ -117,7 +117,7 @@ def failsafe_vector(model, failsafe):
 
     Raises
     ------
-    dynsim_ros.settings.params.ParameterError
+    dynsim_ros.params.spec.ParameterError
         Naming ``failsafe_inputs`` for a wrong length or a value out of its
         input's range.
 

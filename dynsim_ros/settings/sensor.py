@@ -1,7 +1,7 @@
 """Settings of the sensor node besides the sensor model's own parameters, ROS-free."""
 
+from dynsim_ros.params.spec import Param
 from dynsim_ros.sensors.sensor_model import SensorModel
-from dynsim_ros.settings.params import Param
 from dynsim_ros.settings.trigger import trigger_parameter
 
 #: Parameters of the node itself (the sensor model's come first).

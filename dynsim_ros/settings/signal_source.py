@@ -1,7 +1,7 @@
 """Settings of the signal node, ROS-free."""
 
 from dynsim_ros.numerics.signals import FORMS, Signal
-from dynsim_ros.settings.params import Param, ParameterError
+from dynsim_ros.params.spec import Param, ParameterError
 
 #: Parameters of the signal node.
 NODE_PARAMETERS = (
@@ -26,7 +26,7 @@ def profile_signal(spec):
 
     Raises
     ------
-    dynsim_ros.settings.params.ParameterError
+    dynsim_ros.params.spec.ParameterError
         Naming ``profile`` when ``spec`` is not a valid SPEC.
 
     """

@@ -1,6 +1,6 @@
 """What starts a sample of the sensor node or a computation of the controller node."""
 
-from dynsim_ros.settings.params import Param
+from dynsim_ros.params.spec import Param
 
 #: ``timer``: every ``sample_time`` on the node clock; ``event``: each new input sample.
 TRIGGERS = ('timer', 'event')

@@ -9,7 +9,7 @@ clock) and starts our controller, ``pitch_controller.py`` (plain rclpy), with
 unpauses the clock (``/clock/pause``), records the pitch from the plant's
 ``state`` until SPAN seconds of simulated time have run, and judges the step
 against the requirements of ``config/scenario_aircraft_pitch.yaml`` with
-``dynsim_ros.loop.evaluation``.  After the launch is shut down,
+``dynsim_ros.loop.judging.evaluation``.  After the launch is shut down,
 ``assertExitCodes`` checks that every process ended with 0.
 
 Run it with ``launch_test examples/hil/test_pitch_launch.py`` or
@@ -23,10 +23,10 @@ import time
 import unittest
 
 from ament_index_python.packages import get_package_share_directory
-from dynsim_ros.loop.evaluation import evaluate
-from dynsim_ros.loop.online import EXTERNAL_SETTLE_TIME
+from dynsim_ros.loop.judging.evaluation import evaluate
+from dynsim_ros.loop.judging.traces import Series, Trace
+from dynsim_ros.loop.online.runner import EXTERNAL_SETTLE_TIME
 from dynsim_ros.loop.scenario import load
-from dynsim_ros.loop.traces import Series, Trace
 import launch
 from launch.actions import ExecuteProcess, IncludeLaunchDescription
 from launch.launch_description_sources import PythonLaunchDescriptionSource

@@ -13,7 +13,7 @@ from dynsim_ros.numerics.integrators.rtam import RTAM2
 from dynsim_ros.numerics.integrators.runge_kutta import (
     Euler, Heun, KuttaRK3, Midpoint, RealTimeRK3, RK4)
 from dynsim_ros.numerics.integrators.zoh import ZeroOrderHold
-from dynsim_ros.settings.params import lookup
+from dynsim_ros.params.spec import lookup
 
 INTEGRATORS = {cls.name: cls for cls in (
     Euler, Midpoint, Heun, RealTimeRK3, KuttaRK3, RK4, AB2, AB3, AB4, RTAM2, ZeroOrderHold,

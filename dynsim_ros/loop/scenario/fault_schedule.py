@@ -33,7 +33,7 @@ import math
 
 from dynsim_ros.faults.actuator import ACTUATOR_FAULT_KEYS, ACTUATOR_FAULTS, actuator_parameters
 from dynsim_ros.faults.sensor import SENSOR_FAULT_PARAMETERS, SENSOR_FAULTS
-from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.params.spec import ParameterError
 import numpy as np
 
 #: Keys of one scheduled fault.
@@ -111,7 +111,7 @@ def parse(settings, inputs, command_input):
 
     Raises
     ------
-    dynsim_ros.settings.params.ParameterError
+    dynsim_ros.params.spec.ParameterError
         For an unknown key, node, input, fault or parameter, or a bad value.
 
     """
@@ -216,7 +216,7 @@ def effects(faults, trace, t_step, band, passed):
     ----------
     faults : sequence of ScheduledFault
         The schedule.
-    trace : dynsim_ros.loop.traces.Trace
+    trace : dynsim_ros.loop.judging.traces.Trace
         The run (output and setpoint series).
     t_step : float
         Time of the step on the trace's axis [s].

@@ -5,11 +5,11 @@ What a scenario's launch file starts, without launch_ros: the nodes and their se
 scenario: the :data:`LAUNCH_ARGUMENTS` declared, and each entry of
 :func:`launch_nodes` as a ``launch_ros.actions.Node``.  The recipe lives
 here, so the launch files and ``loop`` start the same nodes with the same
-parameters (the clock plan of :mod:`dynsim_ros.loop.clocked`).
+parameters (the clock plan of :mod:`dynsim_ros.loop.scenario.clocked`).
 Manual: ``doc/scenario.md`` (section "Launch files").
 """
 
-from dynsim_ros.loop import clocked
+from dynsim_ros.loop.scenario import clocked
 from dynsim_ros.loop.scenario import load
 from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.topics import delivered

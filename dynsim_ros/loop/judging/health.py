@@ -1,9 +1,9 @@
 """
 The real-time health and latencies of an online run, from its records (numpy only).
 
-The records are the monitor's (:class:`dynsim_ros.loop.monitor.Monitor`):
+The records are the monitor's (:class:`dynsim_ros.loop.online.monitor.Monitor`):
 status records ``(arrival, level, message, values)`` and the run's
-:class:`dynsim_ros.loop.traces.Trace`.  Definitions of every number and of
+:class:`dynsim_ros.loop.judging.traces.Trace`.  Definitions of every number and of
 the verdict: ``doc/loop.md``.
 """
 
@@ -220,7 +220,7 @@ def assess(records, trace, t_step, duration, publish_period, controller_period,
     ----------
     records : dict
         The monitor's status records: ``diagnostics`` (the plant's) and ``controller``.
-    trace : dynsim_ros.loop.traces.Trace
+    trace : dynsim_ros.loop.judging.traces.Trace
         The run's trace; ``extra`` has the frame ``stamps`` and their ``stamp_arrivals``.
     t_step, duration : float
         The step's arrival [s] and the judged window's length [s].

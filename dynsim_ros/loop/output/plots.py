@@ -229,13 +229,13 @@ def plot_run(path, scenario, trace, evaluation, health=None, passive=None):
         Output file; ``.png``, ``.svg`` or ``.pdf``.
     scenario : dynsim_ros.loop.scenario.Scenario
         The scenario.
-    trace : dynsim_ros.loop.traces.Trace
+    trace : dynsim_ros.loop.judging.traces.Trace
         The run's signals.
-    evaluation : dynsim_ros.loop.evaluation.Evaluation
+    evaluation : dynsim_ros.loop.judging.evaluation.Evaluation
         Its metrics and verdicts.
-    health : dynsim_ros.loop.health.Health, optional
+    health : dynsim_ros.loop.judging.health.Health, optional
         An online run's health: adds the timing panels.
-    passive : dynsim_ros.loop.traces.Trace, optional
+    passive : dynsim_ros.loop.judging.traces.Trace, optional
         The passive (controller off) run of a disturbance scenario.
 
     Raises

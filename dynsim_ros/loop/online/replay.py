@@ -1,83 +1,25 @@
 """
 A closed-loop run recorded in a bag, read back and judged again.
 
-:func:`run_metadata`, :func:`end_metadata` and :data:`PARAMS_RECORD` are
-the run description ``loop --record`` writes as MCAP metadata records;
-:func:`scenario_from_bag` rebuilds the scenario from it (or loads a given
-one); :func:`read_run` feeds the recorded messages to the monitor's record
-keeping and judges them with the online runner's code.  Needs rclpy (to
+The run description ``loop --record`` writes is
+:mod:`dynsim_ros.recording.run_record`; :func:`scenario_from_bag` rebuilds the
+scenario from it (or loads a given one); :func:`read_run` feeds the recorded
+messages to the monitor's record keeping and judges them with
+:func:`dynsim_ros.loop.judging.verdict.judge`, as a live run is judged.  Needs rclpy (to
 deserialise).  Manual: ``doc/recording.md``.
 """
 
 import json
 import pathlib
 import tempfile
-import time
 
 from dynsim_ros.loop.scenario import load_scenario, SCENARIO_NAMES, ScenarioError
 from dynsim_ros.recording.bag import read_bag
-from dynsim_ros.recording.runinfo import software
-
-#: Name of the MCAP metadata record that describes the run (written at its start).
-RUN_RECORD = 'dynsim_run'
-#: Name of the MCAP metadata record of every node's parameters as it applies them
-#: (asked over its parameter services once the loop is connected; JSON by node).
-PARAMS_RECORD = 'dynsim_node_parameters'
-#: Name of the MCAP metadata record written when the run has ended.
-RUN_END_RECORD = 'dynsim_run_end'
-#: How the loop's time is kept in a run recorded by ``loop``.
-CLOCK_MODE = 'system'
+from dynsim_ros.recording.run_record import RUN_END_RECORD, RUN_RECORD
 
 
 class ReplayError(ValueError):
     """A bag that cannot be judged (no scenario, no step); the message says why."""
-
-
-def _seeds(scenario):
-    """Return ``{role.seed: value}`` of the nodes that have a seed parameter."""
-    return {f'{role}.seed': values['seed'] for role, values in scenario.params.items()
-            if 'seed' in values}
-
-
-def run_metadata(scenario, origin_ns, logdir=''):
-    """
-    Return the :data:`RUN_RECORD` metadata of a run (``{str: str}``).
-
-    Parameters
-    ----------
-    scenario : dynsim_ros.loop.scenario.Scenario
-        The scenario as loaded (files, parameters, duration).
-    origin_ns : int
-        The monitor's time origin [ns since the epoch].
-    logdir : str, optional
-        Where the nodes' logs go.
-
-    """
-    meta = {
-        'scenario': scenario.name,
-        'duration': repr(float(scenario.duration)),
-        'files': json.dumps([str(p) for p in scenario.files]),
-        'params': json.dumps(scenario.params, default=str, sort_keys=True),
-        'integrator': str(scenario.plant_setting('integrator')),
-        'step_size': repr(float(scenario.step_size)),
-        'clock': CLOCK_MODE,
-        'seeds': json.dumps(_seeds(scenario), sort_keys=True),
-        'origin_ns': str(int(origin_ns)),
-        'logdir': str(logdir),
-        'created': time.strftime('%Y-%m-%dT%H:%M:%S%z'),
-    }
-    for i, path in enumerate(scenario.files):
-        try:
-            meta[f'file.{i}'] = pathlib.Path(path).read_text()
-        except OSError:
-            meta[f'file.{i}'] = ''
-    meta.update(software())
-    return meta
-
-
-def end_metadata(codes):
-    """Return the :data:`RUN_END_RECORD` metadata: each node's exit status (JSON)."""
-    return {'exit_codes': json.dumps(codes, sort_keys=True)}
 
 
 def scenario_from_bag(metadata, given=None, params_files=(), duration=None):
@@ -156,9 +98,9 @@ def read_run(path, scenario, messages=None, metadata=None):
         When the bag has none of the loop's messages or no step.
 
     """
-    from dynsim_ros.loop.monitor import LoopRecords
-    from dynsim_ros.loop.online import judge
-    from dynsim_ros.recording.recorder import message_class
+    from dynsim_ros.loop.judging.verdict import judge
+    from dynsim_ros.loop.online.monitor import LoopRecords
+    from dynsim_ros.nodes.recorder import message_class
     from rclpy.serialization import deserialize_message
     if messages is None:
         messages, metadata, _ = read_bag(path)

@@ -9,7 +9,7 @@ context) and waits for a node that subscribes ``measurement`` and
 user's command with :func:`controller_argv`.
 """
 
-from dynsim_ros.loop.processes import command_argv
+from dynsim_ros.loop.online.processes import command_argv
 from dynsim_ros.nodes.lockstep import Follower, output
 from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.clock import to_ns
@@ -32,7 +32,7 @@ class SetpointSource(Node):
         The scenario (its controller's ``setpoint_profile`` and sample time).
     context : rclpy.context.Context
         The runner's context.
-    plan : dynsim_ros.loop.clocked.ClockPlan
+    plan : dynsim_ros.loop.scenario.clocked.ClockPlan
         The clock: wall and paced publish from a timer on the node clock
         (simulated time when paced), lockstep at every controller instant
         once the external controller's command of that instant was seen.
@@ -141,7 +141,7 @@ def controller_argv(command, scenario, clocked):
     Return the argv of the user's controller command in the scenario's namespace.
 
     ``command`` is split as a shell would (no shell runs,
-    :func:`dynsim_ros.loop.processes.command_argv`); the namespace and, when
+    :func:`dynsim_ros.loop.online.processes.command_argv`); the namespace and, when
     clocked, ``use_sim_time`` are added as ROS arguments.
 
     Raises

@@ -46,7 +46,7 @@ def trace_table(scenario, trace, step_time=None):
     ----------
     scenario : dynsim_ros.loop.scenario.Scenario
         The scenario (whether there is a disturbance, the duration).
-    trace : dynsim_ros.loop.traces.Trace
+    trace : dynsim_ros.loop.judging.traces.Trace
         The run's signals.
     step_time : float, optional
         When the judged step happened; the rows end with the judged window
@@ -145,11 +145,11 @@ def run_record(scenario, trace, evaluation, health=None, **extra):
     ----------
     scenario : dynsim_ros.loop.scenario.Scenario
         The scenario.
-    trace : dynsim_ros.loop.traces.Trace
+    trace : dynsim_ros.loop.judging.traces.Trace
         The run's signals (its mode and note).
-    evaluation : dynsim_ros.loop.evaluation.Evaluation
+    evaluation : dynsim_ros.loop.judging.evaluation.Evaluation
         Metrics and verdicts.
-    health : dynsim_ros.loop.health.Health, optional
+    health : dynsim_ros.loop.judging.health.Health, optional
         An online run's health; an offline run has none and counts as healthy.
     **extra
         More entries (e.g. ``status``, ``wall_time``, ``csv``).

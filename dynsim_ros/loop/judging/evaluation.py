@@ -15,7 +15,7 @@ scenario's ``duration``; times are measured from the step.
   plant, offline, with the controller off (the caller passes it).
 - The command range (``command_min``/``command_max``) is checked on every
   command of the run, before the step too.
-- Each scheduled fault gets its :class:`dynsim_ros.loop.fault_schedule.Effect`:
+- Each scheduled fault gets its :class:`dynsim_ros.loop.scenario.fault_schedule.Effect`:
   the settling band is ``settling_threshold`` times the step (setpoint) or
   the passive peak (disturbance).
 """
@@ -23,7 +23,7 @@ scenario's ``duration``; times are measured from the step.
 from dataclasses import dataclass, field
 import math
 
-from dynsim_ros.loop import fault_schedule
+from dynsim_ros.loop.scenario import fault_schedule
 from dynsim_ros.metrics import peak_abs, step_info
 import numpy as np
 
@@ -74,7 +74,7 @@ class Evaluation:
         ``peak_command``, ``command_min``, ``command_max``.
     verdicts : list of Verdict
         One per requirement of the scenario.
-    faults : list of dynsim_ros.loop.fault_schedule.Effect
+    faults : list of dynsim_ros.loop.scenario.fault_schedule.Effect
         One per scheduled fault.
 
     """
@@ -149,7 +149,7 @@ def evaluate(scenario, trace, passive_peak=None):
     ----------
     scenario : dynsim_ros.loop.scenario.Scenario
         Gives the step, the window, the settling band and the requirements.
-    trace : dynsim_ros.loop.traces.Trace
+    trace : dynsim_ros.loop.judging.traces.Trace
         The recorded run.
     passive_peak : float, optional
         Peak ``|output|`` of the passive plant, for a disturbance scenario.

@@ -50,7 +50,7 @@ range is ignored (the previous one stays), as the plant node does.
 
 Faults: the plant's actuator faults (its ``<input>.fault*`` parameters) act
 on the inputs each frame as in the plant node, and the sensor's as in the
-sensor node.  A scheduled fault (:mod:`dynsim_ros.loop.fault_schedule`)
+sensor node.  A scheduled fault (:mod:`dynsim_ros.loop.scenario.fault_schedule`)
 takes effect at the first frame at or after its time: its parameters are
 set on the plant's actuators or the sensor model then, which online is the
 frame whose step the runner's parameter set reaches first.
@@ -60,14 +60,14 @@ import math
 
 from dynsim_ros.control import controller_class
 from dynsim_ros.faults.actuator import ActuatorFaults
-from dynsim_ros.loop.traces import Series, Trace
+from dynsim_ros.loop.judging.traces import Series, Trace
 from dynsim_ros.metrics import peak_abs
 from dynsim_ros.numerics.signals import Signal
+from dynsim_ros.params.spec import validate_all
 from dynsim_ros.runtime.event_interval import EventIntervals
 from dynsim_ros.sensors.sensor_model import SensorModel
 from dynsim_ros.settings import controller as controller_settings
 from dynsim_ros.settings import plant as plant_settings, signal_source
-from dynsim_ros.settings.params import validate_all
 from dynsim_ros.settings.plant_setup import setup_plant
 from dynsim_ros.settings.trigger import event_triggered
 import numpy as np
@@ -162,7 +162,7 @@ def build_actuators(scenario, model):
 
     Raises
     ------
-    dynsim_ros.settings.params.ParameterError
+    dynsim_ros.params.spec.ParameterError
         For a fault parameter of an input the plant does not have, or a bad value.
 
     """

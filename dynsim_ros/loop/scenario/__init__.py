@@ -14,17 +14,17 @@ import math
 import pathlib
 import re
 
-from dynsim_ros.loop import fault_schedule
+from dynsim_ros.loop.scenario import fault_schedule
 from dynsim_ros.models import make_model, MODELS
 from dynsim_ros.numerics.signals import Signal
+from dynsim_ros.params.paramfile import matches, ParamFileError, read_blocks
+from dynsim_ros.params.spec import ParameterError
 from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.diagnostics import CONTROLLER, PLANT, SENSOR, SIGNAL
 from dynsim_ros.settings import controller as controller_settings
 from dynsim_ros.settings import plant as plant_settings
 from dynsim_ros.settings import sensor as sensor_settings
 from dynsim_ros.settings import signal_source as signal_settings
-from dynsim_ros.settings.paramfile import matches, ParamFileError, read_blocks
-from dynsim_ros.settings.params import ParameterError
 
 #: The scenarios shipped with the package, in the order ``loop all`` runs them.
 SCENARIO_NAMES = ('tank', 'table', 'aircraft_pitch', 'two_tank')
@@ -162,7 +162,7 @@ class Scenario:
         plant model, see :meth:`dynsim_ros.models.base.Model.unit`).
     base : str or None
         The base scenario, whose namespace the nodes run in.
-    faults : tuple of dynsim_ros.loop.fault_schedule.ScheduledFault
+    faults : tuple of dynsim_ros.loop.scenario.fault_schedule.ScheduledFault
         The scheduled faults, in start order.
     inputs : tuple of str
         The plant model's inputs.
@@ -336,7 +336,7 @@ def node_parameters(blocks, fqn):
     """
     Return the parameters that the blocks of one file give the node ``fqn``.
 
-    Unlike :func:`dynsim_ros.settings.paramfile.select` there is no fallback to the
+    Unlike :func:`dynsim_ros.params.paramfile.select` there is no fallback to the
     first block: a node that no key selects gets nothing, as with rcl.
     """
     chosen = [(key, params) for key, params in blocks

@@ -2,7 +2,7 @@
 The text report of a closed-loop run: metrics, verdicts and real-time health.
 
 :func:`format_report` turns a scenario, its :class:`Evaluation` and (online)
-the health summary of :mod:`dynsim_ros.loop.health` into lines for a
+the health summary of :mod:`dynsim_ros.loop.judging.health` into lines for a
 terminal; :func:`format_summary` gives one line per scenario for ``loop all``.
 Signal values (the step, peaks, final value, setpoint, commands) carry the
 plant model's SI unit of their signal (:meth:`Scenario.unit`); times are in
@@ -184,11 +184,11 @@ def format_report(scenario, trace, evaluation, health=None, setup=None):
     ----------
     scenario : dynsim_ros.loop.scenario.Scenario
         The scenario.
-    trace : dynsim_ros.loop.traces.Trace
+    trace : dynsim_ros.loop.judging.traces.Trace
         The run's signals (for its mode and note).
-    evaluation : dynsim_ros.loop.evaluation.Evaluation
+    evaluation : dynsim_ros.loop.judging.evaluation.Evaluation
         Metrics and verdicts.
-    health : dynsim_ros.loop.health.Health, optional
+    health : dynsim_ros.loop.judging.health.Health, optional
         An online run's health.
     setup : dynsim_ros.settings.plant_setup.PlantSetup, optional
         The plant's setup: adds its characteristic-root error at the step.

@@ -45,7 +45,7 @@ class LoopRecords:
     ``signal``) are ``(arrival [s], level, message, {key: value})``.  Times
     are seconds since ``origin`` (system clock, ns).  :meth:`handlers` says
     which callback takes which topic: the monitor node subscribes them, and
-    :mod:`dynsim_ros.loop.replay` feeds them the messages of a bag.
+    :mod:`dynsim_ros.loop.online.replay` feeds them the messages of a bag.
     """
 
     def __init__(self, scenario, origin):
@@ -116,7 +116,7 @@ class Monitor(LoopRecords, Node):
     The recorder: subscribes to the loop's topics and keeps every sample.
 
     See :class:`LoopRecords`.  With a ``recorder``
-    (:class:`dynsim_ros.recording.recorder.Recorder`) the monitor takes its
+    (:class:`dynsim_ros.nodes.recorder.Recorder`) the monitor takes its
     messages from the recorder's subscriptions, so a bag holds exactly the
     messages and reception times that the live report is computed from.
 
@@ -249,7 +249,7 @@ class MonitorThread:
     writer : dynsim_ros.recording.bag.BagWriter, optional
         Also record every topic of the scenario's namespace, ``/diagnostics``
         and ``/clock`` into this bag, through a
-        :class:`~dynsim_ros.recording.recorder.Recorder` that feeds the monitor.
+        :class:`~dynsim_ros.nodes.recorder.Recorder` that feeds the monitor.
     sim_time, lockstep : bool
         Record in simulated time; count every lockstep message (see :class:`Monitor`).
     extra : callable, optional
@@ -266,7 +266,7 @@ class MonitorThread:
         rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.recorder = None
         if writer is not None:
-            from dynsim_ros.recording.recorder import Recorder
+            from dynsim_ros.nodes.recorder import Recorder
             self.recorder = Recorder(writer, [DIAGNOSTICS], scenario.namespace,
                                      context=self.context, name='loop_recorder')
         self.monitor = Monitor(scenario, self.context, origin, self.recorder, sim_time,

@@ -2,15 +2,15 @@
 The closed loop of a scenario in real time, over ROS 2 topics between processes.
 
 :func:`run` starts the scenario's node executables one by one
-(:mod:`dynsim_ros.loop.processes`), waits until each is connected to the
-monitor (:mod:`dynsim_ros.loop.monitor`), waits for the step and the
+(:mod:`dynsim_ros.loop.online.processes`), waits until each is connected to the
+monitor (:mod:`dynsim_ros.loop.online.monitor`), waits for the step and the
 scenario's duration after it, stops the nodes with SIGINT and judges the
-records (:mod:`dynsim_ros.loop.health`); scheduled faults
-(:mod:`dynsim_ros.loop.fault_schedule`) are parameter sets on the running
+records (:mod:`dynsim_ros.loop.judging.health`); scheduled faults
+(:mod:`dynsim_ros.loop.scenario.fault_schedule`) are parameter sets on the running
 nodes at their times after the step.  Under the ``clock`` node (``paced``,
 ``lockstep``) the clock starts first, paused, and runs once every node is
-connected (:mod:`dynsim_ros.loop.clocked`); an external controller is
-waited for (:mod:`dynsim_ros.loop.external`).  What is measured and when a
+connected (:mod:`dynsim_ros.loop.scenario.clocked`); an external controller is
+waited for (:mod:`dynsim_ros.loop.online.external`).  What is measured and when a
 run is healthy: ``doc/loop.md``, ``doc/clock.md``.
 """
 
@@ -22,19 +22,16 @@ import shutil
 import tempfile
 import time
 
-from dynsim_ros.loop import clocked
-from dynsim_ros.loop.external import (
+from dynsim_ros.loop.judging.health import input_fed
+from dynsim_ros.loop.judging.verdict import diagnostics_period, fault_events, judge
+from dynsim_ros.loop.online.external import (
     controller_argv, external_controllers, SetpointSource, unmatched)
-from dynsim_ros.loop.health import assess, input_fed
-from dynsim_ros.loop.monitor import lacking, MonitorThread
-from dynsim_ros.loop.processes import (
+from dynsim_ros.loop.online.monitor import lacking, MonitorThread
+from dynsim_ros.loop.online.processes import (
     command_line, executable, HOST, hosted_command_line, lockstep_environment, NodeProcess,
     OnlineError)
-from dynsim_ros.loop.scenario import NodeLaunch
-from dynsim_ros.loop.traces import Series, Trace
+from dynsim_ros.loop.scenario import clocked, NodeLaunch
 from dynsim_ros.nodes.service_calls import call
-from dynsim_ros.settings import plant as plant_settings
-import numpy as np
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from std_srvs.srv import SetBool
@@ -43,8 +40,6 @@ from std_srvs.srv import SetBool
 START_TIMEOUT = 30.0
 #: Extra wait for the step beyond its profile time [s].
 STEP_MARGIN = 20.0
-#: Diagnostic period assumed when the plant block does not set one [s].
-DIAGNOSTICS_PERIOD = plant_settings.DEFAULTS['diagnostics_period']
 #: Longest wait for an external controller to appear in the graph [s].
 EXTERNAL_TIMEOUT = 30.0
 #: Slowest lockstep rate the runner waits for (simulated s per wall s) before it gives up.
@@ -96,7 +91,7 @@ class _Run:
         origin = time.time_ns()
         self.logdir = pathlib.Path(tempfile.mkdtemp(prefix=f'dynsim_loop_{scenario.name}_'))
         if writer is not None:
-            from dynsim_ros.loop.replay import run_metadata, RUN_RECORD
+            from dynsim_ros.recording.run_record import run_metadata, RUN_RECORD
             writer.add_metadata(RUN_RECORD, run_metadata(scenario, origin, self.logdir))
         extra = ((lambda context: SetpointSource(scenario, context, plan))
                  if plan.controller == 'external' else None)
@@ -250,8 +245,8 @@ class _Run:
 
     def record_parameters(self):
         """Write every node's parameters, as the node applies them, into the bag."""
-        from dynsim_ros.loop.replay import PARAMS_RECORD
-        from dynsim_ros.recording.recorder import fetch_parameters
+        from dynsim_ros.nodes.recorder import fetch_parameters
+        from dynsim_ros.recording.run_record import PARAMS_RECORD
         values = {}
         for proc in self.processes:
             fqn = self.scenario.fqn(proc.name)
@@ -320,7 +315,7 @@ class _Run:
             self.spinner.shutdown()
         finally:
             if self.writer is not None:
-                from dynsim_ros.loop.replay import end_metadata, RUN_END_RECORD
+                from dynsim_ros.recording.run_record import end_metadata, RUN_END_RECORD
                 self.writer.add_metadata(RUN_END_RECORD, end_metadata(codes))
                 self.writer.close()
         return codes
@@ -343,7 +338,7 @@ def run(scenario, log=None, writer=None, clock='wall', real_time_factor=1.0,
     writer : dynsim_ros.recording.bag.BagWriter, optional
         Record every topic of the scenario's namespace, ``/diagnostics`` and
         ``/clock`` into this bag, with the run's description
-        (:mod:`dynsim_ros.loop.replay`); the monitor then reads the
+        (:mod:`dynsim_ros.loop.online.replay`); the monitor then reads the
         recording's subscriptions.  The bag is finished however the run ends.
     clock : str
         ``wall`` (the system clock), ``paced`` or ``lockstep`` (every node
@@ -362,9 +357,9 @@ def run(scenario, log=None, writer=None, clock='wall', real_time_factor=1.0,
 
     Returns
     -------
-    trace : dynsim_ros.loop.traces.Trace
+    trace : dynsim_ros.loop.judging.traces.Trace
         The recorded signals (lockstep: at their producers' instants).
-    health : dynsim_ros.loop.health.Health
+    health : dynsim_ros.loop.judging.health.Health
         The run's health, exit codes, problems, wall and simulated time.
 
     Raises
@@ -454,7 +449,7 @@ def run(scenario, log=None, writer=None, clock='wall', real_time_factor=1.0,
         log(f'step at {t_step - source_started:.3f} s after the last node connected; '
             f'recording {duration:g} s')
         end = t_step + duration + 3 * h
-        for when, fault, params in _fault_events(scenario, t_step):
+        for when, fault, params in fault_events(scenario, t_step):
             if when >= end:
                 break
             state.wait(lambda: state.monitor.now() >= when, duration * slowness + 10.0,
@@ -485,111 +480,3 @@ def run(scenario, log=None, writer=None, clock='wall', real_time_factor=1.0,
     if health.healthy:
         shutil.rmtree(state.logdir, ignore_errors=True)
     return trace, health
-
-
-def diagnostics_period(scenario):
-    """Return the plant's diagnostics period [s]."""
-    return float(scenario.plant_setting('diagnostics_period') or DIAGNOSTICS_PERIOD)
-
-
-def judge(scenario, records, t_step, codes, logdir=None, plan=None, wall=None):
-    """
-    Return ``(trace, health)`` of a finished run from the monitor's records.
-
-    The same for a live run and for one read back from a bag
-    (:mod:`dynsim_ros.loop.replay`).
-
-    Parameters
-    ----------
-    scenario : dynsim_ros.loop.scenario.Scenario
-        The scenario.
-    records : dict
-        :attr:`dynsim_ros.loop.monitor.LoopRecords.records`.
-    t_step : float
-        When the step arrived [s on the records' axis].
-    codes : dict or None
-        Each node's exit status after SIGINT (None: not known).
-    logdir : str, optional
-        The node logs, named among the problems of an unhealthy run.
-    plan : dynsim_ros.loop.clocked.ClockPlan, optional
-        The run's clock (default: wall); lockstep signals get their
-        producers' instants and the step its instant.
-    wall : dict, optional
-        The monitor's wall arrivals (lockstep hops).
-
-    """
-    plan = plan or clocked.plan(scenario)
-    period = diagnostics_period(scenario)
-    problems = []
-    inputs = [scenario.command_input] + ([scenario.disturbance_input]
-                                         if scenario.disturbance_input else [])
-    for name in inputs:
-        # Under a clock the plant starts with the clock: its inputs come after.
-        if not plan.clocked and not input_fed(records['diagnostics'], name,
-                                              before=t_step + period + 0.05):
-            problems.append(f"the plant's diagnostics did not show input '{name}' "
-                            'received by the step (plus one diagnostics period)')
-    trace = _trace(scenario, records, plan, wall)
-    if plan.clock == 'lockstep':
-        t_step = trace.step_time(scenario.step)
-    health = assess(records, trace, t_step, scenario.duration, scenario.publish_period,
-                    scenario.sample_time('controller'), DIAGNOSTICS_PERIOD)
-    health.clock = plan.clock
-    health.exit_codes = dict(codes or {})
-    health.problems = problems + health.problems
-    for name, status in (codes or {}).items():
-        if status != 0:
-            health.problems.append(
-                f'node {name} exited with status {status} after SIGINT (expected 0)'
-                if status is not None else f'node {name} did not exit after SIGINT (killed)')
-    if not health.healthy and logdir:
-        health.problems.append(f'node logs: {logdir}')
-    return trace, health
-
-
-def _fault_events(scenario, t_step):
-    """Return ``(time [s, monitor clock], fault, parameters)`` of the schedule, in order."""
-    events = []
-    for fault in scenario.faults:
-        events.append((t_step + fault.start, fault, fault.parameters))
-        if fault.end is not None:
-            events.append((t_step + fault.end, fault, fault.cleared))
-    return sorted(events, key=lambda event: event[0])
-
-
-def _trace(scenario, records, plan, wall=None):
-    """Return the run's :class:`Trace` from the monitor's records."""
-    model_states = scenario.plant_model().state_names
-    lockstep = plan.clock == 'lockstep'
-    signals = {key: records[key] for key in ('setpoint', 'measurement', 'command',
-                                             'disturbance')}
-    if lockstep:
-        signals = {key: clocked.lockstep_series(records[key], plan.streams[key])
-                   if key in plan.streams else [] for key in signals}
-    if scenario.controlled_output in model_states and records['state']:
-        output = Series.of((s, v) for s, v, _ in records['state'])
-        how = 'the plant output at its frame stamps (state messages)'
-    elif lockstep:
-        frames = clocked.Stream('output', round(scenario.publish_period * 1e9))
-        output = Series.of(clocked.lockstep_series(records['output'], frames))
-        how = 'the plant output at its frame instants (by count)'
-    else:
-        output = Series.of(records['output'])
-        how = 'the plant output at its arrival'
-    if lockstep:
-        note = ('online, lockstep over ROS 2 topics: ' + how + ', the other signals at the '
-                'instants of their producers (by count)')
-    else:
-        note = (f"online, {'paced simulated' if plan.clocked else 'real'} time over ROS 2 "
-                'topics: ' + how + ', the other signals at their arrival at the monitor')
-    extra = {'stamps': np.array([s for s, _, _ in records['state']]),
-             'stamp_arrivals': np.array([a for _, _, a in records['state']]),
-             'diagnostics': records['diagnostics'], 'clock': plan.clock}
-    if lockstep and wall:
-        extra['hops'] = clocked.hop_times(wall, plan, scenario)
-    return Trace(mode='online', output=output, setpoint=Series.of(signals['setpoint']),
-                 measurement=Series.of(signals['measurement']),
-                 command=Series.of(signals['command']),
-                 disturbance=(Series.of(signals['disturbance'])
-                              if scenario.disturbance_input else None),
-                 note=note, extra=extra)
