@@ -247,8 +247,13 @@ def _key_regex(key):
     return re.compile('^' + ''.join(parts) + '$')
 
 
-def _rank(key):
-    """Return 0 for a key selecting every node, 1 for another wildcard, 2 for a name."""
+def rank(key):
+    """
+    Return the order in which a node-name key's block applies (rcl's order).
+
+    0 for a key selecting every node (``/**``), 1 for another wildcard, 2 for
+    a name: a later block overrides an earlier one.
+    """
     if key.strip('/') == '**':
         return 0
     return 1 if '*' in key else 2
@@ -264,7 +269,7 @@ def matches(key, node_name):
     (``/**`` and ``/ns/node`` both select ``node``).
     """
     key = str(key)
-    if _rank(key) == 0:
+    if rank(key) == 0:
         return True
     if node_name.startswith('/'):
         return bool(_key_regex(key).match('/' + node_name.strip('/')))
@@ -294,11 +299,11 @@ def select(blocks, node_name):
     names = [node_name] if isinstance(node_name, str) else list(node_name)
     chosen = [(key, params) for key, params in blocks
               if any(matches(key, name) for name in names)]
-    if all(_rank(key) == 0 for key, _ in chosen):
+    if all(rank(key) == 0 for key, _ in chosen):
         rest = [block for block in blocks if block not in chosen]
         chosen += rest[:1]
     merged = {}
-    for _, params in sorted(chosen, key=lambda block: _rank(block[0])):
+    for _, params in sorted(chosen, key=lambda block: rank(block[0])):
         merged.update(params)
     return merged
 

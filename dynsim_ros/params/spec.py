@@ -198,3 +198,18 @@ def lookup(registry, name, what, plural=None):
     except (KeyError, TypeError):
         raise ValueError(f'unknown {what} {name!r}; valid {plural or what + "s"}: '
                          + ', '.join(registry)) from None
+
+
+def as_list(value):
+    """
+    Return a tuple ``value`` as a list, any other value as it is.
+
+    :class:`Param` keeps a list value as a tuple; rclpy, YAML without Python
+    tags and launch_ros want lists.
+    """
+    return list(value) if isinstance(value, tuple) else value
+
+
+def as_lists(values):
+    """Return ``{name: as_list(value)}`` of a dict of parameter values."""
+    return {name: as_list(value) for name, value in values.items()}

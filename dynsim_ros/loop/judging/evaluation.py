@@ -23,6 +23,7 @@ scenario's ``duration``; times are measured from the step.
 from dataclasses import dataclass, field
 import math
 
+from dynsim_ros.loop.judging.traces import TIME_TOLERANCE
 from dynsim_ros.loop.scenario import fault_schedule
 from dynsim_ros.metrics import peak_abs, step_info
 import numpy as np
@@ -166,7 +167,7 @@ def evaluate(scenario, trace, passive_peak=None):
         raise EvaluationError(
             f"no {step.kind} step to {step.final:g} was recorded on '{step.topic}'")
     end = t0 + scenario.duration
-    window = trace.output.between(t0, end + 1e-9)
+    window = trace.output.between(t0, end + TIME_TOLERANCE)
     if len(window) < 2 or window.t[-1] < end - 2.5 * scenario.publish_period:
         last = f'{window.t[-1] - t0:.3f} s' if len(window) else 'none'
         raise EvaluationError(
@@ -183,7 +184,7 @@ def evaluate(scenario, trace, passive_peak=None):
         if passive_peak is not None:
             metrics['passive_peak'] = float(passive_peak)
             metrics['peak_reduction'] = float(passive_peak) / peak if peak > 0.0 else math.inf
-    commands = trace.command.between(t0, end + 1e-9)
+    commands = trace.command.between(t0, end + TIME_TOLERANCE)
     metrics['peak_command'] = float(np.max(np.abs(commands.v))) if len(commands) else math.nan
     if len(trace.command):
         metrics['command_min'] = float(np.min(trace.command.v))

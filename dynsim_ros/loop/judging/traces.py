@@ -12,6 +12,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+#: Two times of a trace closer than this are the same instant [s]: a sample at
+#: most this much after a row's time, or a window's end, counts as at it.
+TIME_TOLERANCE = 1e-9
+
 
 @dataclass
 class Series:

@@ -10,6 +10,8 @@ run's :class:`~dynsim_ros.loop.judging.traces.Trace` and
 from dynsim_ros.loop.judging.health import assess, input_fed
 from dynsim_ros.loop.judging.traces import Series, Trace
 from dynsim_ros.loop.scenario import clocked
+from dynsim_ros.runtime.clock import to_ns
+from dynsim_ros.runtime.diagnostics import CONTROLLER
 from dynsim_ros.settings import plant as plant_settings
 import numpy as np
 
@@ -63,7 +65,7 @@ def judge(scenario, records, t_step, codes, logdir=None, plan=None, wall=None):
     if plan.clock == 'lockstep':
         t_step = trace.step_time(scenario.step)
     health = assess(records, trace, t_step, scenario.duration, scenario.publish_period,
-                    scenario.sample_time('controller'), DIAGNOSTICS_PERIOD)
+                    scenario.sample_time(CONTROLLER), DIAGNOSTICS_PERIOD)
     health.clock = plan.clock
     health.exit_codes = dict(codes or {})
     health.problems = problems + health.problems
@@ -100,7 +102,7 @@ def _trace(scenario, records, plan, wall=None):
         output = Series.of((s, v) for s, v, _ in records['state'])
         how = 'the plant output at its frame stamps (state messages)'
     elif lockstep:
-        frames = clocked.Stream('output', round(scenario.publish_period * 1e9))
+        frames = clocked.Stream('output', to_ns(scenario.publish_period))
         output = Series.of(clocked.lockstep_series(records['output'], frames))
         how = 'the plant output at its frame instants (by count)'
     else:

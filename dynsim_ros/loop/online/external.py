@@ -13,6 +13,7 @@ from dynsim_ros.loop.online.processes import command_argv
 from dynsim_ros.nodes.lockstep import Follower, output
 from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.clock import to_ns
+from dynsim_ros.runtime.diagnostics import CONTROLLER
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
@@ -46,7 +47,7 @@ class SetpointSource(Node):
         self._signal = scenario.setpoint_signal
         lockstep = {'lockstep': plan.clock == 'lockstep', 'lockstep_after': plan.external_after}
         self._pub, self._delivery = output(self, topics.SETPOINT, 10, lockstep)
-        period = scenario.sample_time('controller')
+        period = scenario.sample_time(CONTROLLER)
         self._start = None
         #: Whether the profile runs (wall and paced: :meth:`go`, once the loop is connected).
         self.running = False

@@ -9,9 +9,10 @@ parameters (the clock plan of :mod:`dynsim_ros.loop.scenario.clocked`).
 Manual: ``doc/scenario.md`` (section "Launch files").
 """
 
-from dynsim_ros.loop.scenario import clocked
-from dynsim_ros.loop.scenario import load
+from dynsim_ros.loop.scenario import clocked, load
+from dynsim_ros.params.spec import as_lists
 from dynsim_ros.runtime import topics
+from dynsim_ros.runtime.diagnostics import CONTROLLER
 from dynsim_ros.runtime.topics import delivered
 
 #: The launch arguments: name, default (text, as launch passes it) and meaning.
@@ -128,20 +129,20 @@ def launch_nodes(scenario_name, use_sim_time='false', controller='builtin', cloc
         # waits for its participants by itself); one with an external controller in
         # lockstep starts paused until the user unpauses it (doc/scenario.md).
         paused = paused_launch(clock, controller)
-        nodes.append(_node('clock', 'clock', '', [_plain(dict(plan.clock_params,
-                                                              start_paused=paused))]))
+        params = as_lists(dict(plan.clock_params, start_paused=paused))
+        nodes.append(_node(clocked.CLOCK_NODE, clocked.CLOCK_NODE, '', [params]))
     for launch in scenario.nodes():
-        if launch.role == 'controller' and external:
+        if launch.role == CONTROLLER and external:
             continue
         extra = dict(node_params.get(launch.role, {}))
         if sim_time:
             extra['use_sim_time'] = True
-        parameters = list(scenario.files) + ([_plain(extra)] if extra else [])
+        parameters = list(scenario.files) + ([as_lists(extra)] if extra else [])
         nodes.append(_node(launch.executable, launch.name, scenario.namespace, parameters,
                            launch.remaps))
     if external:
         values = {'profile': scenario.setpoint_profile,
-                  'sample_time': scenario.sample_time('controller')}
+                  'sample_time': scenario.sample_time(CONTROLLER)}
         if plan is not None and plan.clocked:
             values['use_sim_time'] = True
         if plan is not None and plan.clock == 'lockstep':
@@ -153,11 +154,6 @@ def launch_nodes(scenario_name, use_sim_time='false', controller='builtin', cloc
             remaps.append((delivered(topics.SIGNAL), delivered(topics.SETPOINT)))
         nodes.append(_node('signal', SETPOINT_NODE, scenario.namespace, [values], remaps))
     return nodes
-
-
-def _plain(values):
-    """Return parameter values with tuples as lists (as launch_ros wants them)."""
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
 
 
 def _node(executable, name, namespace, parameters, remaps=()):

@@ -32,6 +32,8 @@ from dynsim_ros.loop.online.processes import (
     OnlineError)
 from dynsim_ros.loop.scenario import clocked, NodeLaunch
 from dynsim_ros.nodes.service_calls import call
+from dynsim_ros.params.spec import as_list
+from dynsim_ros.runtime.diagnostics import CLOCK, CONTROLLER, PLANT, SIGNAL
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from std_srvs.srv import SetBool
@@ -181,7 +183,7 @@ class _Run:
         """Start the clock node, paused, and wait for its services."""
         path = self.logdir / 'clock.yaml'
         path.write_text(self.plan.clock_yaml())
-        launch = NodeLaunch('clock', clocked.CLOCK_NODE, clocked.CLOCK_NODE)
+        launch = NodeLaunch(CLOCK, clocked.CLOCK_NODE, clocked.CLOCK_NODE)
         self.processes.append(NodeProcess(
             launch, [executable(clocked.CLOCK_NODE), '--ros-args', '--params-file', str(path)],
             self.logdir, env=self.env))
@@ -191,7 +193,7 @@ class _Run:
     def start_user_controller(self, command):
         """Start the user's controller command in the scenario's namespace."""
         argv = controller_argv(command, self.scenario, self.plan.clocked)
-        launch = NodeLaunch('controller', argv[0], USER_CONTROLLER)
+        launch = NodeLaunch(CONTROLLER, argv[0], USER_CONTROLLER)
         try:
             # The user's node too: its readers then acknowledge our samples at once.
             proc = NodeProcess(launch, argv, self.logdir, log_name='user_controller',
@@ -256,7 +258,7 @@ class _Run:
 
     def parameter_client(self, role):
         """Return ``(fqn, client)`` of the parameter services of a node, ready to use."""
-        node_name = self.scenario.plant if role == 'plant' else role
+        node_name = self.scenario.plant if role == PLANT else role
         fqn = self.scenario.fqn(node_name)
         if fqn not in self.clients:
             client = AsyncParameterClient(self.monitor, fqn)
@@ -268,7 +270,7 @@ class _Run:
     def set_parameters(self, role, params):
         """Set ``params`` on the running node of ``role`` (a scheduled fault); raise if refused."""
         fqn, client = self.parameter_client(role)
-        request = [Parameter(k, value=list(v) if isinstance(v, tuple) else v)
+        request = [Parameter(k, value=as_list(v))
                    for k, v in params.items()]
         answer = self.call(lambda: client.set_parameters(request), START_TIMEOUT,
                            f'{fqn} (a parameter change)')
@@ -393,8 +395,8 @@ def run(scenario, log=None, writer=None, clock='wall', real_time_factor=1.0,
         # except that in wall time the disturbance's signal node starts once the
         # controller closes the loop, as its profile's clock starts with it.
         launches = [launch for launch in scenario.nodes()
-                    if not (launch.role == 'controller' and plan.controller == 'external')]
-        later = [launch for launch in launches if launch.role == 'signal' and not plan.clocked]
+                    if not (launch.role == CONTROLLER and plan.controller == 'external')]
+        later = [launch for launch in launches if launch.role == SIGNAL and not plan.clocked]
         started = []
         # Lockstep: our nodes in one process, so that a tick goes from node to node
         # without a hop between processes (an external controller stays its own process).

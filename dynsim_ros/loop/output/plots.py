@@ -11,6 +11,7 @@ gives the format (``.png``, ``.svg``, ``.pdf``).  What is drawn:
 import math
 import pathlib
 
+from dynsim_ros.loop.judging.traces import TIME_TOLERANCE
 from dynsim_ros.metrics import crossing_time
 import numpy as np
 
@@ -98,7 +99,7 @@ def _step_panel(ax, scenario, trace, evaluation):
         ax.step(sp.t - t0, sp.v, where='post', color='black', lw=1.2, ls='--',
                 label='setpoint')
     ax.plot(out.t - t0, out.v, color='tab:blue', lw=1.8, label=name)
-    window = trace.output.between(t0, t0 + end + 1e-9)
+    window = trace.output.between(t0, t0 + end + TIME_TOLERANCE)
     if len(window) >= 2:
         t10 = crossing_time(window.t, window.v, step.initial, step.final, 0.1)
         t90 = crossing_time(window.t, window.v, step.initial, step.final, 0.9)

@@ -12,7 +12,7 @@ seconds, the overshoot and the steady-state error in percent of the step.
 import math
 
 from dynsim_ros.numerics.integrators.stability import format_eigenvalue
-from dynsim_ros.runtime.diagnostics import NOT_AVAILABLE, PlantKeys
+from dynsim_ros.runtime.diagnostics import CONTROLLER, NOT_AVAILABLE, PlantKeys, SENSOR
 
 
 def _num(value, unit='', digits=4):
@@ -204,8 +204,8 @@ def format_report(scenario, trace, evaluation, health=None, setup=None):
         f'  step: {what} {step.initial:g} -> {_with(f"{step.final:g}", unit)}; judged for '
         f'{scenario.duration:g} s after it',
         '  sample times: plant {:g} s, sensor {:g} s, controller {:g} s'.format(
-            scenario.step_size, scenario.sample_time('sensor'),
-            scenario.sample_time('controller')),
+            scenario.step_size, scenario.sample_time(SENSOR),
+            scenario.sample_time(CONTROLLER)),
     ]
     if setup is not None:
         lines.append(accuracy_line(setup))

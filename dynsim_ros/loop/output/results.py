@@ -13,6 +13,7 @@ import json
 import math
 import pathlib
 
+from dynsim_ros.loop.judging.traces import TIME_TOLERANCE
 import numpy as np
 
 #: Columns of the ``--csv`` trace, in order (``disturbance`` only where there is one).
@@ -20,9 +21,6 @@ TRACE_COLUMNS = ('t', 'setpoint', 'measurement', 'command', 'output', 'disturban
 
 #: Version of the ``--json`` document's layout.
 JSON_FORMAT = 'dynsim_ros.loop/1'
-
-#: A sample counts as made at a row's time when it is at most this much later [s].
-TIME_TOLERANCE = 1e-9
 
 
 def _held(series, t):

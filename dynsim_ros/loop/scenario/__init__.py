@@ -17,7 +17,7 @@ import re
 from dynsim_ros.loop.scenario import fault_schedule
 from dynsim_ros.models import make_model, MODELS
 from dynsim_ros.numerics.signals import Signal
-from dynsim_ros.params.paramfile import matches, ParamFileError, read_blocks
+from dynsim_ros.params.paramfile import matches, ParamFileError, rank, read_blocks
 from dynsim_ros.params.spec import ParameterError
 from dynsim_ros.runtime import topics
 from dynsim_ros.runtime.diagnostics import CONTROLLER, PLANT, SENSOR, SIGNAL
@@ -217,11 +217,11 @@ class Scenario:
 
         """
         return make_model(self.plant, plant_settings.model_values(self.plant,
-                                                                  self.params['plant']))
+                                                                  self.params[PLANT]))
 
     def plant_setting(self, key):
         """Return a plant node setting, or its default."""
-        return self.params['plant'].get(key, plant_settings.DEFAULTS[key])
+        return self.params[PLANT].get(key, plant_settings.DEFAULTS[key])
 
     @property
     def step_size(self):
@@ -266,10 +266,10 @@ class Scenario:
 
         """
         if self.disturbance_input:
-            spec, where = self.params['signal'].get('profile', ''), 'signal profile'
+            spec, where = self.params[SIGNAL].get('profile', ''), 'signal profile'
             kind, topic = 'disturbance', self.disturbance_input
         else:
-            spec = self.params['controller'].get('setpoint_profile', '')
+            spec = self.params[CONTROLLER].get('setpoint_profile', '')
             where, kind, topic = 'controller setpoint_profile', 'setpoint', 'setpoint'
         signal = Signal(spec)
         if signal.kind != 'step':
@@ -279,10 +279,10 @@ class Scenario:
     @property
     def setpoint_profile(self):
         """Return the controller's setpoint as a Signal SPEC of its node time."""
-        profile = self.params['controller'].get('setpoint_profile', '')
+        profile = self.params[CONTROLLER].get('setpoint_profile', '')
         if str(profile).strip():
             return str(profile)
-        return f"const:{float(self.params['controller'].get('initial_setpoint', 0.0))!r}"
+        return f"const:{float(self.params[CONTROLLER].get('initial_setpoint', 0.0))!r}"
 
     @property
     def setpoint_signal(self):
@@ -325,13 +325,6 @@ def config_path(name):
     return package_share() / 'config' / f'scenario_{name}.yaml'
 
 
-def _rank(key):
-    """Return the order in which a block applies: ``/**``, other wildcards, names."""
-    if key.strip('/') == '**':
-        return 0
-    return 1 if '*' in key else 2
-
-
 def node_parameters(blocks, fqn):
     """
     Return the parameters that the blocks of one file give the node ``fqn``.
@@ -342,7 +335,7 @@ def node_parameters(blocks, fqn):
     chosen = [(key, params) for key, params in blocks
               if key.strip('/') != LOOP_BLOCK and matches(key, fqn)]
     merged = {}
-    for _, params in sorted(chosen, key=lambda block: _rank(block[0])):
+    for _, params in sorted(chosen, key=lambda block: rank(block[0])):
         merged.update(params)
     return merged
 
@@ -415,7 +408,7 @@ def _check_node_keys(name, role, node_name, values, plant):
     """Refuse a parameter that the node would not have."""
     known = _known_keys(role, values, plant)
     for key in values:
-        if role == 'plant' and plant_settings.is_fault_parameter(key):
+        if role == PLANT and plant_settings.is_fault_parameter(key):
             continue  # <input>.fault...: checked with the model (offline.build_actuators)
         if key not in known and not key.startswith('qos_overrides.'):
             raise ScenarioError(str(ParameterError(

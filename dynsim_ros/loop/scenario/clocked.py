@@ -12,7 +12,9 @@ exact: ``doc/clock.md``.
 
 from dataclasses import dataclass, field
 
+from dynsim_ros.params.spec import as_lists
 from dynsim_ros.runtime.clock import NS, Stream, to_ns
+from dynsim_ros.runtime.diagnostics import CONTROLLER, PLANT, SENSOR, SIGNAL
 from dynsim_ros.runtime.topics import delivered, MEASUREMENT, SETPOINT
 from dynsim_ros.settings.trigger import event_triggered
 import yaml
@@ -77,18 +79,13 @@ class ClockPlan:
         for launch in scenario.nodes():
             values = self.node_params.get(launch.role)
             if values:
-                blocks[scenario.fqn(launch.name)] = {'ros__parameters': _plain(values)}
+                blocks[scenario.fqn(launch.name)] = {'ros__parameters': as_lists(values)}
         return yaml.safe_dump(blocks, default_flow_style=False, sort_keys=True)
 
     def clock_yaml(self):
         """Return the clock node's parameters file (text)."""
-        return yaml.safe_dump({f'/{CLOCK_NODE}': {'ros__parameters': _plain(self.clock_params)}},
+        return yaml.safe_dump({f'/{CLOCK_NODE}': {'ros__parameters': as_lists(self.clock_params)}},
                               default_flow_style=False, sort_keys=True)
-
-
-def _plain(values):
-    """Return ``values`` with tuples as lists (YAML without Python tags)."""
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
 
 
 def _seconds(ns):
@@ -104,7 +101,7 @@ def _spec(topic, period, offset=0):
 def plants(scenario):
     """Return the clock's ``plants`` of a scenario: ``NODE:MODEL`` of its plant node."""
     return tuple(f'{scenario.fqn(launch.name)}:{scenario.plant}' for launch in scenario.nodes()
-                 if launch.role == 'plant')
+                 if launch.role == PLANT)
 
 
 def plan(scenario, clock='wall', real_time_factor=1.0, controller='builtin',
@@ -144,14 +141,14 @@ def plan(scenario, clock='wall', real_time_factor=1.0, controller='builtin',
     frame = to_ns(scenario.publish_period)
     external = controller == 'external'
     # An event-triggered node acts at each sample of its input (doc/clock.md).
-    sensor = frame if event_triggered(scenario.params['sensor']) else \
-        to_ns(scenario.sample_time('sensor'))
-    control = sensor if not external and event_triggered(scenario.params['controller']) \
-        else to_ns(scenario.sample_time('controller'))
+    sensor = frame if event_triggered(scenario.params[SENSOR]) else \
+        to_ns(scenario.sample_time(SENSOR))
+    control = sensor if not external and event_triggered(scenario.params[CONTROLLER]) \
+        else to_ns(scenario.sample_time(CONTROLLER))
     command_offset = control if external else 0
-    roles = {'plant': {}, 'sensor': {}, 'controller': {}}
+    roles = {PLANT: {}, SENSOR: {}, CONTROLLER: {}}
     if scenario.disturbance_input:
-        roles['signal'] = {}
+        roles[SIGNAL] = {}
     for values in roles.values():
         values['use_sim_time'] = True
     result.node_params = roles
@@ -162,15 +159,15 @@ def plan(scenario, clock='wall', real_time_factor=1.0, controller='builtin',
         result.clock_params['mode'] = 'paced'
         return result
     ns = scenario.namespace
-    dist = to_ns(scenario.sample_time('signal')) if scenario.disturbance_input else None
+    dist = to_ns(scenario.sample_time(SIGNAL)) if scenario.disturbance_input else None
     plant_inputs = [_spec(scenario.command_input, control, command_offset)]
     if dist:
         plant_inputs.append(_spec(scenario.disturbance_input, dist))
-    roles['plant'].update(lockstep=True, lockstep_inputs=tuple(plant_inputs))
-    roles['sensor'].update(lockstep=True, lockstep_inputs=(_spec('input', frame),))
-    roles['controller'].update(lockstep=True, lockstep_inputs=(_spec('measurement', sensor),))
+    roles[PLANT].update(lockstep=True, lockstep_inputs=tuple(plant_inputs))
+    roles[SENSOR].update(lockstep=True, lockstep_inputs=(_spec('input', frame),))
+    roles[CONTROLLER].update(lockstep=True, lockstep_inputs=(_spec('measurement', sensor),))
     if dist:
-        roles['signal'].update(lockstep=True)
+        roles[SIGNAL].update(lockstep=True)
     # A producer that feeds the external controller counts by its deliveries.
     fed = delivered if external else str
     participants = [_spec(f'{ns}/state', frame), _spec(fed(f'{ns}/{MEASUREMENT}'), sensor),
@@ -187,9 +184,9 @@ def plan(scenario, clock='wall', real_time_factor=1.0, controller='builtin',
         # command) say both.  Our plant counts its inputs and need not hold a tick back
         # (the sensor's delivery at t waits for the frame before t: at most a frame behind).
         participants.remove(_spec(f'{ns}/state', frame))
-        del roles['controller']
+        del roles[CONTROLLER]
         after = (_spec('command', control, command_offset),)
-        roles['sensor']['lockstep_after'] = after
+        roles[SENSOR]['lockstep_after'] = after
         result.external_after = after
         participants.append(_spec(delivered(f'{ns}/{SETPOINT}'), control))
     step = to_ns(scenario.step_size)

@@ -34,13 +34,14 @@ import math
 from dynsim_ros.faults.actuator import ACTUATOR_FAULT_KEYS, ACTUATOR_FAULTS, actuator_parameters
 from dynsim_ros.faults.sensor import SENSOR_FAULT_PARAMETERS, SENSOR_FAULTS
 from dynsim_ros.params.spec import ParameterError
+from dynsim_ros.runtime.diagnostics import PLANT, SENSOR
 import numpy as np
 
 #: Keys of one scheduled fault.
 FAULT_KEYS = ('node', 'input', 'fault', 'params', 'start', 'end')
 
 #: The nodes a scheduled fault may act on.
-FAULT_NODES = ('plant', 'sensor')
+FAULT_NODES = (PLANT, SENSOR)
 
 
 @dataclass(frozen=True)
@@ -78,7 +79,7 @@ class ScheduledFault:
 
     def describe(self, unit_of=lambda name: ''):
         """Return e.g. ``plant elevator_cmd stuck from 1 s to 3 s after the step``."""
-        where = f'plant {self.input_name}' if self.node == 'plant' else 'sensor'
+        where = f'plant {self.input_name}' if self.node == PLANT else SENSOR
         until = f'to {self.end:g} s' if self.end is not None else 'to the end'
         return f'{where} {self.kind} from {self.start:g} s {until} after the step'
 
@@ -153,7 +154,7 @@ def _one(label, entry, inputs, command_input):
         raise _error(label, 'end', end, f'a time after start ({start:g} s)')
     kind = entry['fault']
     params = entry['params']
-    if node == 'sensor':
+    if node == SENSOR:
         if 'input' in entry:
             raise _error(label, 'input', entry['input'], 'no input for a sensor fault')
         specs = {p.name: p for p in SENSOR_FAULT_PARAMETERS}
