@@ -17,6 +17,8 @@ import numpy as np
 
 #: The plant's default diagnostics period [s].
 DIAGNOSTICS_PERIOD = plant_settings.DEFAULTS['diagnostics_period']
+#: Delivery time allowed to a diagnostics message on one host [s].
+DELIVERY_SLACK = 0.05
 
 
 def diagnostics_period(scenario):
@@ -58,7 +60,7 @@ def judge(scenario, records, t_step, codes, logdir=None, plan=None, wall=None):
     for name in inputs:
         # Under a clock the plant starts with the clock: its inputs come after.
         if not plan.clocked and not input_fed(records['diagnostics'], name,
-                                              before=t_step + period + 0.05):
+                                              before=t_step + period + DELIVERY_SLACK):
             problems.append(f"the plant's diagnostics did not show input '{name}' "
                             'received by the step (plus one diagnostics period)')
     trace = _trace(scenario, records, plan, wall)

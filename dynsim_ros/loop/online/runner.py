@@ -42,6 +42,14 @@ from std_srvs.srv import SetBool
 START_TIMEOUT = 30.0
 #: Extra wait for the step beyond its profile time [s].
 STEP_MARGIN = 20.0
+#: Frames recorded after the judged window, so that its last samples have arrived.
+END_FRAMES = 3
+#: Extra wall seconds for the end of a run (or a fault's time) beyond its expected time [s].
+END_MARGIN = 10.0
+#: After the run, wait this many diagnostics periods plus DIAGNOSTICS_MARGIN for the
+#: plant's next diagnostics.
+DIAGNOSTICS_WAITS = 3
+DIAGNOSTICS_MARGIN = 2.0  # [s]
 #: Longest wait for an external controller to appear in the graph [s].
 EXTERNAL_TIMEOUT = 30.0
 #: Slowest lockstep rate the runner waits for (simulated s per wall s) before it gives up.
@@ -63,6 +71,10 @@ EXTERNAL_SETTLE_TIME = 2.0
 HOSTED = os.environ.get('DYNSIM_LOCKSTEP_HOSTED', '0') == '1'
 #: Name of the user's controller process in the run's health and logs.
 USER_CONTROLLER = 'user controller'
+
+
+class WaitTimeout(OnlineError):
+    """A wait of the runner ran out of time (the message says for what)."""
 
 
 @contextlib.contextmanager
@@ -140,7 +152,7 @@ class _Run:
             if condition():
                 return
             if time.monotonic() > deadline:
-                raise OnlineError(f'timed out after {timeout:g} s waiting for {what}')
+                raise WaitTimeout(f'timed out after {timeout:g} s waiting for {what}')
             time.sleep(0.02)
 
     def start(self, launch):
@@ -172,12 +184,10 @@ class _Run:
             return not missing[0]
         try:
             self.wait(connected, START_TIMEOUT, f'node {launch.name}')
-        except OnlineError as err:
-            if 'timed out' in str(err):
-                raise OnlineError(f'node {launch.name} did not connect within '
-                                  f'{START_TIMEOUT:g} s (still missing {missing[0]}); log: '
-                                  f'{proc.log_path}') from None
-            raise
+        except WaitTimeout:
+            raise OnlineError(f'node {launch.name} did not connect within '
+                              f'{START_TIMEOUT:g} s (still missing {missing[0]}); log: '
+                              f'{proc.log_path}') from None
 
     def start_clock(self):
         """Start the clock node, paused, and wait for its services."""
@@ -209,9 +219,7 @@ class _Run:
         try:
             self.wait(lambda: external_controllers(self.monitor, ns), timeout,
                       'the external controller')
-        except OnlineError as err:
-            if 'timed out' not in str(err):
-                raise
+        except WaitTimeout:
             raise OnlineError(
                 f'no external controller within {timeout:g} s: waited for a node that '
                 f'subscribes {ns}/measurement and {ns}/setpoint and publishes {ns}/command '
@@ -226,9 +234,7 @@ class _Run:
             return not lacking_now[0]
         try:
             self.wait(matched, timeout, 'the external controller to match')
-        except OnlineError as err:
-            if 'timed out' not in str(err):
-                raise
+        except WaitTimeout:
             raise OnlineError(
                 f'the external controller did not connect within {timeout:g} s: waited for '
                 f'{lacking_now[0]} (topics {ns}/measurement, {ns}/setpoint, '
@@ -378,102 +384,125 @@ def run(scenario, log=None, writer=None, clock='wall', real_time_factor=1.0,
         controller = 'external'
         controller_argv(controller_command, scenario, False)
     plan = clocked.plan(scenario, clock, real_time_factor, controller)
-    duration = scenario.duration
-    step = scenario.step
-    h = scenario.step_size
-    period = diagnostics_period(scenario)
     # Wall seconds per simulated second the runner is willing to wait.
     slowness = {'wall': 1.0, 'paced': 1.0 / float(real_time_factor),
                 'lockstep': 1.0 / LOCKSTEP_MIN_RATE}[clock]
     state = _Run(scenario, writer, plan, log)
     codes = {}
     try:
-        if plan.clocked:
-            log(f'starting the clock ({clock}, paused until every node is connected)')
-            state.start_clock()
-        # The nodes start together (their start-up takes most of a loop's set-up time),
-        # except that in wall time the disturbance's signal node starts once the
-        # controller closes the loop, as its profile's clock starts with it.
-        launches = [launch for launch in scenario.nodes()
-                    if not (launch.role == CONTROLLER and plan.controller == 'external')]
-        later = [launch for launch in launches if launch.role == SIGNAL and not plan.clocked]
-        started = []
-        # Lockstep: our nodes in one process, so that a tick goes from node to node
-        # without a hop between processes (an external controller stays its own process).
-        hosted = ([launch for launch in launches if launch not in later]
-                  if plan.clock == 'lockstep' and HOSTED else [])
-        if hosted:
-            log(f"starting {', '.join(launch.executable for launch in hosted)} in one "
-                f'{HOST} process in {scenario.namespace}')
-            started += state.spawn_hosted(hosted)
-        for launch in [launch for launch in launches if launch not in later + hosted]:
-            log(f'starting {launch.executable} as {scenario.fqn(launch.name)}')
-            started.append(state.spawn(launch))
-        for proc in started:
-            state.wait_connected(proc)
-        for launch in later:
-            state.wait(lambda: state.plant_received(scenario.command_input),
-                       START_TIMEOUT, 'the plant to receive commands')
-            log(f'starting {launch.executable} as {scenario.fqn(launch.name)}')
-            state.start(launch)
-        for role in sorted({fault.node for fault in scenario.faults}):
-            state.parameter_client(role)      # discovered before the step, not after
-        if controller_command is not None:
-            log(f'starting the controller: {controller_command}')
-            state.start_user_controller(controller_command)
-        if plan.controller == 'external':
-            state.wait_external(external_timeout)
-            state.spinner.extra.go()
-        if plan.clocked:
-            state.run_clock()
-        else:
-            state.started_wall = time.monotonic()
-        source_started = state.monitor.now()
-        if writer is not None:
-            state.record_parameters()
-        log(f'all nodes connected; waiting for the {step.kind} step '
-            f'({step.initial:g} -> {step.final:g}) at {step.time:g} s of the profile')
-        key = 'disturbance' if step.kind == 'disturbance' else 'setpoint'
-        records = state.monitor.records[key]
-
-        def stepped():
-            """Return whether a sample at the final value has arrived."""
-            return any(abs(v - step.final) < abs(v - step.initial) for _, v in list(records))
-        state.wait(stepped, step.time * slowness + STEP_MARGIN, f'the {step.kind} step')
-        first = records[0][1]
-        if abs(first - step.final) < abs(first - step.initial):
-            raise OnlineError(
-                f'the {step.kind} step happened before the monitor received the first '
-                f"'{step.topic}' message (it was already {first:g}); the profile's step at "
-                f'{step.time:g} s came too soon after the node started')
-        t_step = next(t for t, v in list(records)
-                      if abs(v - step.final) < abs(v - step.initial))
-        log(f'step at {t_step - source_started:.3f} s after the last node connected; '
-            f'recording {duration:g} s')
-        end = t_step + duration + 3 * h
-        for when, fault, params in fault_events(scenario, t_step):
-            if when >= end:
-                break
-            state.wait(lambda: state.monitor.now() >= when, duration * slowness + 10.0,
-                       f'the time of fault {fault.label}')
-            state.set_parameters(fault.node, params)
-            log(f'fault {fault.label}: set {params} at {state.monitor.now() - t_step:.3f} s '
-                'after the step')
-        state.wait(lambda: state.monitor.now() >= end, duration * slowness + 10.0,
-                   'the end of the run')
+        _start_nodes(state, controller_command, external_timeout)
+        t_step = _wait_for_step(state, slowness)
+        end = t_step + scenario.duration + END_FRAMES * scenario.step_size
+        _apply_faults(state, t_step, end, slowness)
+        state.wait(lambda: state.monitor.now() >= end,
+                   scenario.duration * slowness + END_MARGIN, 'the end of the run')
         wall_end = time.monotonic()
         # One more plant diagnostics, so that its counters cover the whole window.
+        period = diagnostics_period(scenario)
         state.wait(lambda: any(a > end for a, *_ in list(state.monitor.records['diagnostics'])),
-                   3 * period + 2.0, "the plant's diagnostics after the run")
+                   DIAGNOSTICS_WAITS * period + DIAGNOSTICS_MARGIN,
+                   "the plant's diagnostics after the run")
     finally:
         codes = state.stop()
+    return _judged(state, t_step, codes, wall_end)
+
+
+def _start_nodes(state, controller_command, external_timeout):
+    """Start the clock and the nodes, wait until all are connected, start the clock."""
+    scenario, plan, log = state.scenario, state.plan, state.log
+    if plan.clocked:
+        log(f'starting the clock ({plan.clock}, paused until every node is connected)')
+        state.start_clock()
+    # The nodes start together (their start-up takes most of a loop's set-up time),
+    # except that in wall time the disturbance's signal node starts once the
+    # controller closes the loop, as its profile's clock starts with it.
+    launches = [launch for launch in scenario.nodes()
+                if not (launch.role == CONTROLLER and plan.controller == 'external')]
+    later = [launch for launch in launches if launch.role == SIGNAL and not plan.clocked]
+    started = []
+    # Lockstep: our nodes in one process, so that a tick goes from node to node
+    # without a hop between processes (an external controller stays its own process).
+    hosted = ([launch for launch in launches if launch not in later]
+              if plan.clock == 'lockstep' and HOSTED else [])
+    if hosted:
+        log(f"starting {', '.join(launch.executable for launch in hosted)} in one "
+            f'{HOST} process in {scenario.namespace}')
+        started += state.spawn_hosted(hosted)
+    for launch in [launch for launch in launches if launch not in later + hosted]:
+        log(f'starting {launch.executable} as {scenario.fqn(launch.name)}')
+        started.append(state.spawn(launch))
+    for proc in started:
+        state.wait_connected(proc)
+    for launch in later:
+        state.wait(lambda: state.plant_received(scenario.command_input),
+                   START_TIMEOUT, 'the plant to receive commands')
+        log(f'starting {launch.executable} as {scenario.fqn(launch.name)}')
+        state.start(launch)
+    for role in sorted({fault.node for fault in scenario.faults}):
+        state.parameter_client(role)      # discovered before the step, not after
+    if controller_command is not None:
+        log(f'starting the controller: {controller_command}')
+        state.start_user_controller(controller_command)
+    if plan.controller == 'external':
+        state.wait_external(external_timeout)
+        state.spinner.extra.go()
+    if plan.clocked:
+        state.run_clock()
+    else:
+        state.started_wall = time.monotonic()
+
+
+def _wait_for_step(state, slowness):
+    """Wait for the scenario's step at the monitor; return its time [s, monitor clock]."""
+    step, log = state.scenario.step, state.log
+    source_started = state.monitor.now()
+    if state.writer is not None:
+        state.record_parameters()
+    log(f'all nodes connected; waiting for the {step.kind} step '
+        f'({step.initial:g} -> {step.final:g}) at {step.time:g} s of the profile')
+    records = state.monitor.records['disturbance' if step.kind == 'disturbance' else 'setpoint']
+
+    def at_final(value):
+        """Return whether a sample is nearer the step's final value than its initial one."""
+        return abs(value - step.final) < abs(value - step.initial)
+    state.wait(lambda: any(at_final(v) for _, v in list(records)),
+               step.time * slowness + STEP_MARGIN, f'the {step.kind} step')
+    first = records[0][1]
+    if at_final(first):
+        raise OnlineError(
+            f'the {step.kind} step happened before the monitor received the first '
+            f"'{step.topic}' message (it was already {first:g}); the profile's step at "
+            f'{step.time:g} s came too soon after the node started')
+    t_step = next(t for t, v in list(records) if at_final(v))
+    log(f'step at {t_step - source_started:.3f} s after the last node connected; '
+        f'recording {state.scenario.duration:g} s')
+    return t_step
+
+
+def _apply_faults(state, t_step, end, slowness):
+    """Set each scheduled fault's parameters on its node at its time, up to ``end``."""
+    scenario = state.scenario
+    for when, fault, params in fault_events(scenario, t_step):
+        if when >= end:
+            break
+        state.wait(lambda: state.monitor.now() >= when,
+                   scenario.duration * slowness + END_MARGIN, f'the time of fault {fault.label}')
+        state.set_parameters(fault.node, params)
+        state.log(f'fault {fault.label}: set {params} at '
+                  f'{state.monitor.now() - t_step:.3f} s after the step')
+
+
+def _judged(state, t_step, codes, wall_end):
+    """Return ``(trace, health)`` of the finished run; remove the logs of a healthy one."""
+    scenario, plan = state.scenario, state.plan
     trace, health = judge(scenario, state.monitor.records, t_step, codes, state.logdir, plan,
                           state.monitor.wall)
     health.wall_time = wall_end - state.started_wall
+    end = t_step + scenario.duration + END_FRAMES * scenario.step_size
     if plan.clock == 'lockstep':
         # Our nodes may run ahead of /clock (lockstep_lead), so the monitor hears the step
         # before its clock reaches it; the trace has the step's exact time.
-        end = trace.step_time(step) + duration + 3 * h
+        end = trace.step_time(scenario.step) + scenario.duration + END_FRAMES * scenario.step_size
     health.sim_time = end if plan.clocked else health.wall_time
     if not health.healthy:
         for proc in state.processes:
