@@ -74,6 +74,38 @@ def _number(text, default=None):
     return default if text is None else float(text)
 
 
+class _Names:
+    """The ROS names an FMU's variables take, each once; refuses a name that clashes."""
+
+    def __init__(self, path, real_type):
+        self.path, self.real_type, self.taken = path, real_type, {}
+
+    def claim(self, variable):
+        """Return the variable's ROS name, refusing an empty, clashing or reserved one."""
+        name = ros_name(variable.name)
+        if not name:
+            raise _bad(self.path, 'an FMU whose variable names have letters or digits '
+                       f"('{variable.name}' has none)")
+        other = self.taken.setdefault(name, variable)
+        if other is not variable:
+            raise _bad(self.path, 'an FMU whose variables map to distinct ROS names: '
+                       f"'{other.name}' and '{variable.name}' both map to '{name}'")
+        if name == FMU_PATH.name:
+            raise _bad(self.path, f"an FMU without a variable named '{name}' (the plant "
+                       'parameter that names the file)')
+        return name
+
+    def real(self, variable, role):
+        """Return ``(name, value reference)`` of a scalar real signal, refusing others."""
+        if variable.type != self.real_type:
+            raise _bad(self.path, f'an FMU whose {role}s are {self.real_type}: {role} '
+                       f"'{variable.name}' is {variable.type}")
+        if getattr(variable, 'dimensions', None):
+            raise _bad(self.path, f'an FMU whose {role}s are scalars: {role} '
+                       f"'{variable.name}' is an array")
+        return self.claim(variable), variable.valueReference
+
+
 class FMUDescription:
     """
     What the plant needs to know of one FMU file, read once per file version.
@@ -105,11 +137,28 @@ class FMUDescription:
         self.path = path
         md = _read(path)
         self.md = md
+        self._read_interface(md)
+        names = _Names(path, REAL_TYPES[md.fmiVersion])
+        self.units = {}
+        self.input_ranges = {}
+        states, derivatives = [], []
+        if self.interface == 'ModelExchange':
+            for unknown in md.derivatives:
+                state = unknown.variable.derivative
+                states.append(names.real(state, 'state'))
+                derivatives.append(unknown.variable.valueReference)
+                self._unit(states[-1][0], state)
+        self.states, self.derivatives = tuple(states), tuple(derivatives)
+        self._read_variables(md, names)
+        self._unzipped = None
+
+    def _read_interface(self, md):
+        """Take the FMI version, the interface and the default experiment; refuse the rest."""
+        path = self.path
         if md.fmiVersion not in REAL_TYPES:
             raise _bad(path, f'an FMI 2.0 or 3.0 FMU (this one is FMI {md.fmiVersion}, '
                        'not supported)')
         self.version = md.fmiVersion
-        real_type = REAL_TYPES[md.fmiVersion]
         if md.modelExchange is not None:
             self.interface, self.identifier = 'ModelExchange', md.modelExchange.modelIdentifier
         elif md.coSimulation is not None:
@@ -126,61 +175,28 @@ class FMUDescription:
         self.start_time = _number(experiment and experiment.startTime, 0.0)
         stop = _number(experiment and experiment.stopTime)
         self.stop_time = None if stop is None else stop - self.start_time
-        names = {}
 
-        def claim(variable):
-            name = ros_name(variable.name)
-            if not name:
-                raise _bad(path, 'an FMU whose variable names have letters or digits '
-                           f"('{variable.name}' has none)")
-            other = names.setdefault(name, variable)
-            if other is not variable:
-                raise _bad(path, 'an FMU whose variables map to distinct ROS names: '
-                           f"'{other.name}' and '{variable.name}' both map to '{name}'")
-            if name == FMU_PATH.name:
-                raise _bad(path, f"an FMU without a variable named '{name}' (the plant "
-                           'parameter that names the file)')
-            return name
-
-        def real(variable, role):
-            if variable.type != real_type:
-                raise _bad(path, f'an FMU whose {role}s are {real_type}: {role} '
-                           f"'{variable.name}' is {variable.type}")
-            if getattr(variable, 'dimensions', None):
-                raise _bad(path, f'an FMU whose {role}s are scalars: {role} '
-                           f"'{variable.name}' is an array")
-            return claim(variable), variable.valueReference
-
-        self.units = {}
-        self.input_ranges = {}
-        states, derivatives = [], []
-        if me:
-            for unknown in md.derivatives:
-                state = unknown.variable.derivative
-                states.append(real(state, 'state'))
-                derivatives.append(unknown.variable.valueReference)
-                self._unit(states[-1][0], state)
-        self.states, self.derivatives = tuple(states), tuple(derivatives)
+    def _read_variables(self, md, names):
+        """Take the inputs (with their ranges), the outputs and the scalar parameters."""
         inputs, outputs, parameters, refs = [], [], [], {}
         for variable in md.modelVariables:
             if variable.causality == 'input':
-                inputs.append(real(variable, 'input'))
+                inputs.append(names.real(variable, 'input'))
                 name = inputs[-1][0]
                 self._unit(name, variable)
                 self.input_ranges[name] = (
                     _number(_attribute(variable, 'min'), -math.inf),
                     _number(_attribute(variable, 'max'), math.inf))
             elif variable.causality == 'output':
-                outputs.append(real(variable, 'output'))
+                outputs.append(names.real(variable, 'output'))
                 self._unit(outputs[-1][0], variable)
             elif (variable.causality == 'parameter' and variable.type in PARAMETER_KINDS
                   and not getattr(variable, 'dimensions', None)):
-                name = claim(variable)
+                name = names.claim(variable)
                 parameters.append(self._parameter(name, variable))
                 refs[name] = (variable.type, variable.valueReference)
         self.inputs, self.outputs = tuple(inputs), tuple(outputs)
         self.parameters, self.parameter_refs = tuple(parameters), refs
-        self._unzipped = None
 
     def _unit(self, name, variable):
         """Record the unit of a signal, if it has one."""
