@@ -2,9 +2,10 @@
 The closed loop of a scenario without ROS, as fast as it can run.
 
 The same core objects as the nodes (a :class:`dynsim_ros.numerics.simulation.Simulation`
-of the plant with the node's integrator, input policy and step, a
-:class:`dynsim_ros.sensors.SensorModel`, the controller object, the same
-signal profiles) are stepped on the plant's frame grid ``t_n = n h``.  The
+of the plant with the node's integrator, input policy and step, and the
+sensor, controller and signal nodes' cores, :mod:`dynsim_ros.cores`, which
+hold those nodes' whole behaviour) are stepped on the plant's frame grid
+``t_n = n h``.  The
 sensor samples every ``sensor.sample_time``, the controller updates every
 ``controller.sample_time`` and the signal node publishes every
 ``signal.sample_time`` (all whole multiples of ``h``), at frame starts.  The
@@ -34,9 +35,9 @@ no sample of delay under either transport; the command still reaches the
 plant frame after the one it was computed from (the plant computes each
 frame ahead, from the samples in force at its start), under ``sample``.
 Before the first measurement an event-triggered controller commands its
-failsafe value at its ticks, as its node's timer does.  An event-triggered
-node's interval between inputs is checked against its ``sample_time`` as
-the nodes check it (:mod:`dynsim_ros.runtime.event_interval`); a mismatch is
+failsafe value at its ticks, as its node does.  An event-triggered node's
+interval between inputs is checked against its ``sample_time`` by its core
+(:mod:`dynsim_ros.runtime.event_interval`); a mismatch is
 one of the trace's ``extra['warnings']`` (a ``WARNING`` line of the report).
 
 The online loop lies between the two, plus message latencies (well under a
@@ -44,9 +45,11 @@ millisecond on one host) and jitter.  Everything starts together at
 ``t = 0`` (online the nodes start one after another, but the loop is at
 rest until the step, so this changes nothing).
 
-The controller node's behaviour is kept: before the first measurement it
-commands ``failsafe_command``; a plant input sample outside the input's
-range is ignored (the previous one stays), as the plant node does.
+The controller node's behaviour is its core's: before the first measurement
+it commands ``failsafe_command``, a measurement older than
+``measurement_timeout`` is stale (``stale_action``); a plant input sample
+outside the input's range is ignored (the previous one stays), as the plant
+node does.
 
 Faults: the plant's actuator faults (its ``<input>.fault*`` parameters) act
 on the inputs each frame as in the plant node, and the sensor's as in the
@@ -58,18 +61,15 @@ frame whose step the runner's parameter set reaches first.
 
 import math
 
-from dynsim_ros.control import controller_class
+from dynsim_ros.cores.controller import ControllerCore
+from dynsim_ros.cores.sensor import SensorCore
+from dynsim_ros.cores.signal_source import SignalCore
 from dynsim_ros.faults.actuator import ActuatorFaults
 from dynsim_ros.loop.traces import Series, Trace
 from dynsim_ros.metrics import peak_abs
-from dynsim_ros.numerics.signals import Signal
-from dynsim_ros.runtime.event_interval import EventIntervals
-from dynsim_ros.sensors.sensor_model import SensorModel
-from dynsim_ros.settings import controller as controller_settings
-from dynsim_ros.settings import plant as plant_settings, signal_source
+from dynsim_ros.settings import plant as plant_settings
 from dynsim_ros.settings.params import validate_all
 from dynsim_ros.settings.plant_setup import setup_plant
-from dynsim_ros.settings.trigger import event_triggered
 import numpy as np
 
 #: Transport models of the offline loop.
@@ -96,24 +96,20 @@ def plant_setup(scenario):
 
 
 def build_controller(scenario):
-    """Return the scenario's controller object (its own parameters only)."""
-    values = scenario.params['controller']
-    cls = controller_class(values.get('type', controller_settings.TYPE_PARAMETER.default))
-    names = {p.name for p in cls.parameters}
-    return cls(**{k: v for k, v in values.items() if k in names})
+    """Return the scenario's :class:`ControllerCore` (the controller node's behaviour)."""
+    return ControllerCore(scenario.params['controller'])
 
 
-def disturbance(scenario):
-    """Return the signal node's profile as a Signal, or None without a disturbance input."""
+def build_signal(scenario):
+    """Return the signal node's :class:`SignalCore`, or None without a disturbance input."""
     if not scenario.disturbance_input:
         return None
-    return Signal(scenario.params['signal'].get('profile', signal_source.DEFAULTS['profile']))
+    return SignalCore(scenario.params['signal'])
 
 
 def build_sensor(scenario):
-    """Return the scenario's :class:`SensorModel` (its own parameters only)."""
-    names = {p.name for p in SensorModel.parameters}
-    return SensorModel(**{k: v for k, v in scenario.params['sensor'].items() if k in names})
+    """Return the scenario's :class:`SensorCore` (the sensor node's behaviour)."""
+    return SensorCore(scenario.params['sensor'])
 
 
 def check(scenario):
@@ -136,13 +132,8 @@ def check(scenario):
     build_actuators(scenario, setup.model)
     build_sensor(scenario)
     build_controller(scenario)
-    disturbance(scenario)
+    build_signal(scenario)
     return setup
-
-
-def _ratio(scenario, role):
-    """Return a node's sample time in plant frames."""
-    return max(1, round(scenario.sample_time(role) / scenario.step_size))
 
 
 def _value_of(sim, name):
@@ -190,6 +181,103 @@ def _events(scenario, t_step, h):
     return events
 
 
+class _Nodes:
+    """
+    The sensor, controller and signal of the offline loop: their cores on the frame grid.
+
+    Each frame, :meth:`disturbance` is the signal node's value if it publishes
+    then, and :meth:`sense_and_control` the sensor's sample and the
+    controller's command, both decided by the nodes' cores
+    (:mod:`dynsim_ros.cores`); only the transport is the offline loop's.
+    """
+
+    def __init__(self, scenario, delayed, controller_on):
+        self.sensor = build_sensor(scenario)
+        self.controller = build_controller(scenario)
+        self.signal = build_signal(scenario)
+        self.h = scenario.step_size
+        self.delayed = delayed
+        self.controller_on = controller_on
+        self.setpoint, self.measurement, self.command, self.disturbances = [], [], [], []
+
+    def step_time(self, step):
+        """Return when the step happens: the first controller (signal) tick at or after it."""
+        k = (self.signal or self.controller).cadence.frames(self.h)
+        return math.ceil(step.time / (k * self.h) - 1e-9) * k * self.h
+
+    def disturbance(self, n, t):
+        """Return the signal published at frame ``n`` (time ``t``), or None."""
+        if self.signal is None or not self.signal.cadence.due(n, self.h):
+            return None
+        d = self.signal.at(t)
+        self.disturbances.append((t, d))
+        return d
+
+    def _sense(self, n, t_ns, published, latest, previous):
+        """Return the sensor's measurement at frame ``n`` (None: none)."""
+        sensor = self.sensor
+        if sensor.event:                # each published plant frame as it arrives
+            return sensor.sample_at(latest, t_ns) if published else None
+        if not sensor.cadence.due(n, self.h):
+            return None
+        return sensor.sample_at(previous if self.delayed and previous is not None
+                                else latest, t_ns)
+
+    def sense_and_control(self, n, t, t_ns, published, latest, previous):
+        """
+        Return the controller's command at frame ``n`` (None: none).
+
+        ``published`` says whether the plant published frame ``n``;
+        ``latest`` and ``previous`` are its last two published outputs.
+        """
+        fresh = self._sense(n, t_ns, published, latest, previous)
+        ctrl = self.controller
+        # Under 'sample' a timer-triggered controller uses the measurement from its next tick.
+        later = fresh is not None and self.delayed and not ctrl.event
+        if fresh is not None:
+            self.measurement.append((t, fresh))
+        if ctrl.event:
+            due = ctrl.event_computes(fresh is not None and ctrl.arrived(fresh, t_ns),
+                                      ctrl.cadence.due(n, self.h))
+        else:
+            if fresh is not None and not later:
+                ctrl.measure(fresh, t_ns)
+            due = ctrl.cadence.due(n, self.h)
+        command = None
+        if due:
+            if self.controller_on:
+                command = ctrl.sample(t, ctrl.age(t_ns))
+                self.command.append((t, command))
+            self.setpoint.append((t, ctrl.setpoint_at(t)))
+        if later:
+            ctrl.measure(fresh, t_ns)
+        return command
+
+    def _note(self, transport):
+        """Return the trace's note: the transport and the event triggers."""
+        return (f"offline, transport '{transport}': " + (
+            'one sample of delay on each hop (plant->sensor, sensor->controller, '
+            'controller->plant), the online worst case' if self.delayed else
+            'no delay between the nodes, the online best case')) + ''.join(
+            f'; {role} triggered by each {what} (no sample of delay before it)'
+            for role, what, on in (('sensor', 'plant frame', self.sensor.event),
+                                   ('controller', 'measurement', self.controller.event))
+            if on)
+
+    def trace(self, output, transport, t_step):
+        """Return the run's :class:`Trace` with the plant's ``output`` records."""
+        warnings = [f'the {role}: {core.interval_problem()}'
+                    for role, core in (('sensor', self.sensor), ('controller', self.controller))
+                    if core.interval_problem()]
+        return Trace(mode='offline', output=Series.of(output),
+                     setpoint=Series.of(self.setpoint),
+                     measurement=Series.of(self.measurement), command=Series.of(self.command),
+                     disturbance=Series.of(self.disturbances) if self.signal else None,
+                     note=self._note(transport),
+                     extra={'transport': transport, 'step_time': t_step,
+                            'warnings': warnings})
+
+
 def run(scenario, transport='sample', duration=None, controller_on=True):
     """
     Run the scenario's loop offline and return its :class:`Trace`.
@@ -216,43 +304,29 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
         raise ValueError(f"unknown transport '{transport}'; use one of {', '.join(TRANSPORTS)}")
     delayed = transport == 'sample'
     duration = scenario.duration if duration is None else float(duration)
-    step = scenario.step
     setup = plant_setup(scenario)
     sim = setup.simulation
-    sensor = build_sensor(scenario)
-    controller = build_controller(scenario)
-    setpoint = scenario.setpoint_signal
-    signal = disturbance(scenario)
+    nodes = _Nodes(scenario, delayed, controller_on)
     h = scenario.step_size
-    k_sensor, k_control = _ratio(scenario, 'sensor'), _ratio(scenario, 'controller')
-    k_signal = _ratio(scenario, 'signal') if signal is not None else 1
-    # The step happens at the first controller (signal) tick at or after its time.
-    k_step = k_signal if signal is not None else k_control
-    t_step = math.ceil(step.time / (k_step * h) - 1e-9) * k_step * h
+    t_step = nodes.step_time(scenario.step)
     frames = int(math.ceil((t_step + duration) / h - 1e-9)) + 1
     names = tuple(sim.model.input_names)
     i_cmd = names.index(scenario.command_input)
-    i_dist = names.index(scenario.disturbance_input) if signal is not None else None
+    i_dist = names.index(scenario.disturbance_input) if nodes.signal is not None else None
     ranges = [sim.model.input_range(n) for n in names]
-    failsafe_command = float(scenario.params['controller'].get('failsafe_command', 0.0))
     value = _value_of(sim, scenario.controlled_output)
     publish_every = int(scenario.plant_setting('publish_every'))
-    sensor_event = event_triggered(scenario.params['sensor'])
-    control_event = event_triggered(scenario.params['controller'])
-    # The nodes' check of an event trigger's input interval against sample_time.
-    intervals = {role: EventIntervals(scenario.sample_time(role), role)
-                 for role, on in (('sensor', sensor_event), ('controller', control_event))
-                 if on}
 
     actuators, fault_values = build_actuators(scenario, sim.model)
     events = _events(scenario, t_step, h)
     latest = setup.failsafe.copy()          # the latest accepted sample of every input
-    measurement = None                      # the latest measurement the controller has
     latest_published = previous = None      # the last two published controlled outputs
-    out, sp_rec, meas_rec, cmd_rec, dist_rec = [], [], [], [], []
+    out = []
 
     def accept(i, sample):
         """Take an input sample as the plant node does: in range, else keep the old one."""
+        if sample is None:
+            return
         low, high = ranges[i]
         if math.isfinite(sample) and low <= sample <= high:
             latest[i] = sample
@@ -266,58 +340,21 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
                     fault_values.update(params)
                     actuators.configure(fault_values, t)
                 else:
-                    sensor.update(**params)
+                    nodes.sensor.change(params, t)
             before = latest.copy()
             # The plant publishes frame n with the inputs in force at its start.
-            if n % publish_every == 0:
+            published = n % publish_every == 0
+            if published:
                 y = value(actuators(before, t_ns))
                 out.append((t, y))
                 previous, latest_published = latest_published, y
-            if signal is not None and n % k_signal == 0:
-                d = float(signal(t))
-                dist_rec.append((t, d))
-                accept(i_dist, d)
-            fresh = None
-            if sensor_event:
-                if n % publish_every == 0:
-                    intervals['sensor'].add(t_ns)
-                    fresh = sensor.sample(latest_published)
-            elif n % k_sensor == 0:
-                fresh = sensor.sample(previous if delayed and previous is not None
-                                      else latest_published)
-            if fresh is not None:
-                meas_rec.append((t, fresh))
-                if control_event:
-                    intervals['controller'].add(t_ns)
-            if (fresh is not None or (measurement is None and n % k_control == 0)
-                    if control_event else n % k_control == 0):
-                r = float(setpoint(t))
-                sp_rec.append((t, r))
-                used = fresh if control_event else (
-                    measurement if delayed or fresh is None else fresh)
-                if controller_on:
-                    command = failsafe_command if used is None else \
-                        controller.update(r, used)
-                    cmd_rec.append((t, command))
-                    accept(i_cmd, command)
-            if fresh is not None:
-                measurement = fresh
+            if nodes.signal is not None:
+                accept(i_dist, nodes.disturbance(n, t))
+            accept(i_cmd, nodes.sense_and_control(n, t, t_ns, published, latest_published,
+                                                  previous))
             frame_input = actuators(before if delayed else latest.copy(), t_ns)
             sim.advance(lambda c, v=frame_input: v)
-    note = (f"offline, transport '{transport}': " + (
-        'one sample of delay on each hop (plant->sensor, sensor->controller, '
-        'controller->plant), the online worst case' if delayed else
-        'no delay between the nodes, the online best case')) + ''.join(
-        f'; {role} triggered by each {what} (no sample of delay before it)'
-        for role, what, on in (('sensor', 'plant frame', sensor_event),
-                               ('controller', 'measurement', control_event)) if on)
-    warnings = [f'the {role}: {check.message()}' for role, check in intervals.items()
-                if check.mismatch]
-    return Trace(mode='offline', output=Series.of(out), setpoint=Series.of(sp_rec),
-                 measurement=Series.of(meas_rec), command=Series.of(cmd_rec),
-                 disturbance=Series.of(dist_rec) if signal is not None else None,
-                 note=note, extra={'transport': transport, 'step_time': t_step,
-                                   'warnings': warnings})
+    return nodes.trace(out, transport, t_step)
 
 
 def passive_peak(scenario, duration=None):

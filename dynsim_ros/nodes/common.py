@@ -11,7 +11,6 @@ parsed, a malformed ROS argument) is one ``error:`` line and exit status 2;
 Ctrl-C and SIGTERM end the node cleanly with status 0.
 """
 
-import math
 import os
 import re
 import sys
@@ -111,9 +110,8 @@ class ParameterBinding:
                 param = node.declare_parameter(spec.name, _to_ros(spec.default), descriptor(spec))
             except InvalidParameterValueException:
                 # rclpy checks a descriptor's range before any callback runs.
-                value = getattr(node, '_parameter_overrides', {}).get(spec.name)
                 raise StartupError(self._rejection or str(ParameterError(
-                    spec.name, getattr(value, 'value', value), spec.allowed()))) from None
+                    spec.name, given_parameters(node).get(spec.name), spec.allowed()))) from None
             self.values[spec.name] = self._coerce(spec, param.value)
         self._declaring = False
         if check is not None:
@@ -162,15 +160,31 @@ class ParameterBinding:
             self._on_change(changed)
 
 
+def given_parameters(node):
+    """
+    Return ``{name: value}`` of every parameter given to ``node`` at start.
+
+    rcl hands a node every value its command line and parameter files give
+    it (and rclpy adds the constructor's ``parameter_overrides``), declared
+    or not.  rclpy has no public accessor for them: ``get_parameters`` and
+    ``list_parameters`` see declared parameters only, and declaring them all
+    (``automatically_declare_parameters_from_overrides``) fails inside the
+    ``Node`` constructor on an empty list (``name:=[]``, type NOT_SET), a
+    value our list parameters take.  So this is the one place that reads
+    rclpy's record of them.
+    """
+    return {name: param.value for name, param in
+            getattr(node, '_parameter_overrides', {}).items()}
+
+
 def refuse_unknown_overrides(node, what, tolerated=()):
     """
     Raise :class:`StartupError` for a parameter given at start that ``node`` lacks.
 
-    rcl hands a node every value its command line and parameter files give
-    it, declared or not; an undeclared one would be ignored silently, so a
-    typo (``kpp`` for ``kp``) would go unnoticed.  Call this after declaring
-    every parameter.  ``qos_overrides.*`` and the names in ``tolerated`` are
-    accepted.
+    An undeclared parameter given at start (:func:`given_parameters`) would
+    be ignored silently, so a typo (``kpp`` for ``kp``) would go unnoticed.
+    Call this after declaring every parameter.  ``qos_overrides.*`` and the
+    names in ``tolerated`` are accepted.
 
     Parameters
     ----------
@@ -183,17 +197,13 @@ def refuse_unknown_overrides(node, what, tolerated=()):
 
     """
     tolerated = set(tolerated)
-    for name, param in getattr(node, '_parameter_overrides', {}).items():
+    for name, value in given_parameters(node).items():
         if node.has_parameter(name) or name in tolerated or name.startswith('qos_overrides.'):
             continue
-        known = sorted(n for n in node._parameters if not n.startswith('qos_overrides.'))
+        known = sorted(n for n in node.list_parameters([], 0).names
+                       if not n.startswith('qos_overrides.'))
         raise StartupError(str(ParameterError(
-            name, param.value, f"unknown parameter of {what}; known: {', '.join(known)}")))
-
-
-def finite(value):
-    """Return whether a message value is a finite number."""
-    return isinstance(value, (int, float)) and math.isfinite(value)
+            name, value, f"unknown parameter of {what}; known: {', '.join(known)}")))
 
 
 def params_files(args):

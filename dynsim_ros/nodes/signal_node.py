@@ -8,50 +8,52 @@ after the first ``/clock`` tick, the profile's time counted from that tick.
 User manuals: ``doc/signal.md``, ``doc/clock.md``.
 """
 
+from dynsim_ros.cores.signal_source import SignalCore
 from dynsim_ros.nodes.common import ParameterBinding, refuse_unknown_overrides, run_node
 from dynsim_ros.nodes.diagnostics import StatusPublisher
 from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, output
 from dynsim_ros.nodes.on_demand import publish_value
 from dynsim_ros.runtime import topics
-from dynsim_ros.runtime.clock import to_ns
-from dynsim_ros.runtime.diagnostics import OK, SIGNAL, SignalKeys, STATUS_PERIOD
+from dynsim_ros.runtime.diagnostics import SIGNAL, STATUS_PERIOD
 from dynsim_ros.settings.clock import LOCKSTEP_PARAMETERS
-from dynsim_ros.settings.signal_source import all_parameters, profile_signal
+from dynsim_ros.settings.signal_source import all_parameters
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 
 class SignalNode(Node):
-    """The ``signal`` node; see the module docstring."""
+    """The ``signal`` node over a :class:`~dynsim_ros.cores.signal_source.SignalCore`."""
 
     def __init__(self, **kwargs):
         super().__init__('signal', **kwargs)
         self._binding = ParameterBinding(
-            self, all_parameters() + LOCKSTEP_PARAMETERS,
-            check=lambda values: profile_signal(values['profile']),
-            on_change=self._on_change)
+            self, all_parameters() + LOCKSTEP_PARAMETERS, check=SignalCore.check,
+            on_change=lambda changed: self.core.change(changed))
         refuse_unknown_overrides(self, 'the signal node')
-        self._signal = profile_signal(self._binding['profile'])
+        self.core = SignalCore(self._binding.values)
         self._pub, self._delivery = output(self, topics.SIGNAL, 10, self._binding.values)
         self._status_pub = StatusPublisher(self, SIGNAL)
-        self.value = None
-        self.published = 0
         self._start = self.get_clock().now()
         values = self._binding.values
         if values['lockstep']:
             lockstep_inputs(self, values, ())
             self._follower = Follower(
-                self, values, to_ns(values['sample_time']), lambda elapsed: True,
+                self, values, self.core.cadence.period_ns, lambda elapsed: True,
                 self._publish_at, None if self._delivery is None else self._delivery.restart)
         else:
-            self.create_timer(values['sample_time'], self._tick)
+            self.create_timer(self.core.cadence.period, self._tick)
         self.create_timer(STATUS_PERIOD, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    def _on_change(self, changed):
-        """Switch to a new profile accepted at run time."""
-        if 'profile' in changed:
-            self._signal = profile_signal(changed['profile'])
+    @property
+    def value(self):
+        """Return the value published last (None before the first)."""
+        return self.core.value
+
+    @property
+    def published(self):
+        """Return how many values were published."""
+        return self.core.published
 
     def _tick(self):
         """Publish the profile's value now."""
@@ -59,18 +61,13 @@ class SignalNode(Node):
 
     def _publish_at(self, elapsed):
         """Publish the profile's value at ``elapsed`` [ns since the start]."""
-        self.value = float(self._signal(elapsed * 1e-9))
-        publish_value(self._pub, self.value)
+        publish_value(self._pub, self.core.at(elapsed * 1e-9))
         if self._delivery is not None:
             self._delivery.sent(elapsed)
-        self.published += 1
 
     def _publish_diagnostics(self):
-        """Publish the status on ``/diagnostics`` (always OK: the signal cannot fail)."""
-        k = SignalKeys
-        self._status_pub.publish(OK, 'publishing' if self.published else 'starting', {
-            k.PROFILE: self._signal.spec, k.SAMPLE_TIME: self._binding['sample_time'],
-            k.VALUE: self.value, k.PUBLISHED: self.published})
+        """Publish the status on ``/diagnostics``."""
+        self._status_pub.publish(*self.core.status())
 
 
 def main(args=None):
