@@ -1,5 +1,5 @@
 """
-What the node cores share: when a node acts, which input values count, a silent log.
+What the node cores share: when a node acts, which inputs count, what is said.
 
 A node's :class:`Cadence` gives its period for a timer (seconds), for the
 lockstep follower (whole nanoseconds, :func:`dynsim_ros.runtime.clock.to_ns`)
@@ -14,6 +14,13 @@ from dynsim_ros.runtime.clock import to_ns
 def finite(value):
     """Return whether an input value (a message's) is a finite number."""
     return isinstance(value, (int, float)) and math.isfinite(value)
+
+
+def note_interval(intervals, t_ns, log):
+    """Note an event-triggered input at ``t_ns`` in ``intervals``; say a mismatch once."""
+    mismatch = intervals.add(t_ns)
+    if mismatch:
+        log.warning(mismatch)
 
 
 class Silent:

@@ -13,7 +13,7 @@ seconds since the start, or whole nanoseconds on the node clock.
 """
 
 from dynsim_ros.control import controller_class
-from dynsim_ros.cores.base import Cadence, finite, Silent
+from dynsim_ros.cores.base import Cadence, finite, note_interval, Silent
 from dynsim_ros.runtime.diagnostics import CONTROLLER, ControllerKeys, ERROR, OK, WARN
 from dynsim_ros.runtime.event_interval import EventIntervals, status_values
 from dynsim_ros.settings.controller import NODE_PARAMETERS, setpoint_signal, TYPE_PARAMETER
@@ -117,9 +117,7 @@ class ControllerCore:
 
     def note_interval(self, t_ns):
         """Event trigger: note a measurement computed on at ``t_ns``; say a mismatch once."""
-        mismatch = self.intervals.add(t_ns)
-        if mismatch:
-            self._log.warning(mismatch)
+        note_interval(self.intervals, t_ns, self._log)
 
     def take_setpoint(self, value):
         """

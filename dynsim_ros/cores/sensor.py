@@ -11,7 +11,7 @@ The ``sensor`` node and ``loop --offline`` both drive it; times are whole
 nanoseconds on the node clock.
 """
 
-from dynsim_ros.cores.base import Cadence, finite, Silent
+from dynsim_ros.cores.base import Cadence, finite, note_interval, Silent
 from dynsim_ros.runtime.diagnostics import NOT_AVAILABLE, OK, SENSOR, SensorKeys, WARN
 from dynsim_ros.runtime.event_interval import EventIntervals, status_values
 from dynsim_ros.sensors.sensor_model import SensorModel
@@ -118,9 +118,7 @@ class SensorCore:
 
     def note_interval(self, t_ns):
         """Event trigger: note an input sample taken at ``t_ns``; say a mismatch once."""
-        mismatch = self.intervals.add(t_ns)
-        if mismatch:
-            self._log.warning(mismatch)
+        note_interval(self.intervals, t_ns, self._log)
 
     def _measure(self, x):
         """Return the model's measurement of ``x`` (None: none at this sample); count it."""

@@ -5,12 +5,11 @@ The same core objects as the nodes (a :class:`dynsim_ros.numerics.simulation.Sim
 of the plant with the node's integrator, input policy and step, and the
 sensor, controller and signal nodes' cores, :mod:`dynsim_ros.cores`, which
 hold those nodes' whole behaviour) are stepped on the plant's frame grid
-``t_n = n h``.  The
-sensor samples every ``sensor.sample_time``, the controller updates every
-``controller.sample_time`` and the signal node publishes every
-``signal.sample_time`` (all whole multiples of ``h``), at frame starts.  The
-plant output exists only at the frames the plant publishes (every
-``publish_every``-th), as online.
+``t_n = n h``.  The sensor samples every ``sensor.sample_time``, the
+controller updates every ``controller.sample_time`` and the signal node
+publishes every ``signal.sample_time`` (all whole multiples of ``h``), at
+frame starts.  The plant output exists only at the frames the plant
+publishes (every ``publish_every``-th), as online.
 
 Transport between the nodes (``transport``):
 
@@ -202,7 +201,7 @@ class _Nodes:
 
     def step_time(self, step):
         """Return when the step happens: the first controller (signal) tick at or after it."""
-        k = (self.signal or self.controller).cadence.frames(self.h)
+        k = (self.controller if self.signal is None else self.signal).cadence.frames(self.h)
         return math.ceil(step.time / (k * self.h) - 1e-9) * k * self.h
 
     def disturbance(self, n, t):
@@ -325,8 +324,6 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
 
     def accept(i, sample):
         """Take an input sample as the plant node does: in range, else keep the old one."""
-        if sample is None:
-            return
         low, high = ranges[i]
         if math.isfinite(sample) and low <= sample <= high:
             latest[i] = sample
@@ -348,10 +345,12 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
                 y = value(actuators(before, t_ns))
                 out.append((t, y))
                 previous, latest_published = latest_published, y
-            if nodes.signal is not None:
-                accept(i_dist, nodes.disturbance(n, t))
-            accept(i_cmd, nodes.sense_and_control(n, t, t_ns, published, latest_published,
-                                                  previous))
+            d = nodes.disturbance(n, t)
+            if d is not None:
+                accept(i_dist, d)
+            command = nodes.sense_and_control(n, t, t_ns, published, latest_published, previous)
+            if command is not None:
+                accept(i_cmd, command)
             frame_input = actuators(before if delayed else latest.copy(), t_ns)
             sim.advance(lambda c, v=frame_input: v)
     return nodes.trace(out, transport, t_step)

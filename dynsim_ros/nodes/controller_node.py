@@ -102,21 +102,6 @@ class ControllerNode(Node):
         """Return the action of the last sample: waiting, control, hold or failsafe."""
         return self.core.action
 
-    @property
-    def command(self):
-        """Return the command published last."""
-        return self.core.command
-
-    @property
-    def setpoint(self):
-        """Return the setpoint in force."""
-        return self.core.setpoint
-
-    @property
-    def counts(self):
-        """Return the counts of commands, saturated commands and rejected inputs."""
-        return self.core.counts
-
     # Parameters -----------------------------------------------------------
 
     def _warn_foreign_parameters(self, own):
@@ -143,9 +128,9 @@ class ControllerNode(Node):
 
     def _rejected(self, kind, value):
         """Warn about a non-finite ``kind`` sample the core refused."""
-        self.get_logger().warning(
-            f"ignoring non-finite {kind} {value!r} ({self.counts[f'rejected_{kind}s']} so far)",
-            throttle_duration_sec=WARN_PERIOD)
+        count = self.core.counts[f'rejected_{kind}s']
+        self.get_logger().warning(f'ignoring non-finite {kind} {value!r} ({count} so far)',
+                                  throttle_duration_sec=WARN_PERIOD)
 
     def _on_measurement(self, msg):
         """Keep the latest finite measurement and when it arrived; compute on an event."""

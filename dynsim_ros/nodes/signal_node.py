@@ -45,16 +45,6 @@ class SignalNode(Node):
         self.create_timer(STATUS_PERIOD, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    @property
-    def value(self):
-        """Return the value published last (None before the first)."""
-        return self.core.value
-
-    @property
-    def published(self):
-        """Return how many values were published."""
-        return self.core.published
-
     def _tick(self):
         """Publish the profile's value now."""
         self._publish_at((self.get_clock().now() - self._start).nanoseconds)
