@@ -89,7 +89,7 @@ def test_a_stale_measurement_gets_the_stale_action(stale_action, expected):
 
 
 def test_a_non_finite_measurement_is_refused_and_counted():
-    """NaN is not kept: the controller still waits; the count says so."""
+    """A NaN measurement is not kept: the controller still waits; the count says so."""
     core, _ = controller()
     assert not core.measure(math.nan, 0)
     assert core.measurement is None and core.counts['rejected_measurements'] == 1
@@ -118,7 +118,7 @@ def test_retuning_changes_the_next_command_and_is_said():
 
 
 def test_the_event_trigger_computes_on_measurements_and_waits_on_ticks():
-    """trigger event: each measurement computes; before the first, only the ticks do."""
+    """With trigger event each measurement computes; before the first, only the ticks do."""
     core, log = controller(trigger='event', sample_time=0.05)
     assert core.event_computes(False, True)          # waiting: the failsafe tick
     assert not core.event_computes(False, False)
@@ -175,7 +175,7 @@ def test_the_sensor_status_says_stale_and_no_input():
 
 
 def test_the_event_sensor_checks_its_input_interval():
-    """trigger event: inputs every 50 ms against sample_time 0.1 s is said once."""
+    """With trigger event, inputs every 50 ms against sample_time 0.1 s are said once."""
     log = Log()
     core = SensorCore({'trigger': 'event'}, log)
     for k in range(8):

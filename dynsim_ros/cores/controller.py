@@ -236,7 +236,7 @@ class ControllerCore:
         return level, message
 
     def status(self, now_ns, age):
-        """Return the ``(level, message, values)`` at ``now_ns``, the measurement ``age`` [s] old."""
+        """Return the ``(level, message, values)`` at ``now_ns`` (measurement ``age`` [s])."""
         last_ns, last_count = self._diag_last
         elapsed = (now_ns - last_ns) * 1e-9
         rate = (self.counts['commands'] - last_count) / elapsed if elapsed > 0.0 else 0.0
