@@ -57,13 +57,17 @@ class Observer:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.ticks, self.states, self.diags = [], [], {}
-        self.node.create_subscription(
-            Clock, '/clock', lambda m: self.ticks.append((time.monotonic(), ns(m.clock))), 1000)
+        self.node.create_subscription(Clock, '/clock', self._on_tick, 1000)
         self.node.create_subscription(
             JointState, f'{plant_ns}/state', lambda m: self.states.append(ns(m.header.stamp)),
             1000)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
         self.inflow = self.node.create_publisher(Float64, f'{plant_ns}/inflow', 10)
+
+    def _on_tick(self, msg, info):
+        # When the clock published the tick [s, system clock]: its pacing, without the
+        # delivery delay a loaded machine adds to the arrival.
+        self.ticks.append((info['source_timestamp'] * 1e-9, ns(msg.clock)))
 
     def _on_diag(self, msg):
         for status in msg.status:
@@ -124,7 +128,7 @@ def observer():
 
 
 def _rate(ticks, since):
-    """Return simulated s per wall s over the ticks that arrived after ``since``."""
+    """Return simulated s per wall s over the ticks published after ``since`` [s, system]."""
     window = [(w, t) for w, t in ticks if w >= since]
     (w0, t0), (w1, t1) = window[0], window[-1]
     return (t1 - t0) * 1e-9 / (w1 - w0)
@@ -138,7 +142,7 @@ def test_paced_ticks_every_step_and_rate_changes_without_a_jump(observer):
         slow = _rate(observer.ticks, observer.ticks[5][0])
         result = observer.set_rtf(10.0)
         assert result.successful, result.reason
-        changed = time.monotonic()
+        changed = time.time()
         observer.spin_for(1.5)
         fast = _rate(observer.ticks, changed + 0.2)
         refused = observer.set_rtf(0.0)

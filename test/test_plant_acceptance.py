@@ -702,6 +702,11 @@ SIM_TIME = [('tank_sqrt_lab', 'tank', {'inflow': 2e-4}),
             ('lti_first_order', 'lti', {'u': 3.0})]
 
 
+def _status_values(inst):
+    """Return the key-values of the latest status of ``inst``."""
+    return {kv.key: kv.value for kv in inst.diagnostics[-1][1].values}
+
+
 def test_use_sim_time_runs_exactly_the_frames_the_clock_advances(shell):
     """Every plant under a test /clock: nothing before it, k frames per k steps, none still."""
     t0 = 1_000_000_000
@@ -741,9 +746,14 @@ def test_use_sim_time_runs_exactly_the_frames_the_clock_advances(shell):
     expected = []
     try:
         shell.spin_until(ready, what='the plants and their first diagnostics')
-        for _ in range(5):  # the inputs once more, after every match
+
+        def accepted():
+            """Return whether each plant's status shows every input taken."""
+            # Before any tick: a loaded plant could read the first tick before its inputs.
             ready()
-            shell.spin_for(0.05)
+            return all(all(int(float(_status_values(i).get(f'input_accepted.{name}', 0))) > 0
+                           for name in inputs[i]) for i in insts)
+        shell.spin_until(accepted, what="every plant's status showing its inputs taken")
         for inst in insts:
             assert not inst.states, f'{inst.fqn} ran without a clock'
             values = {kv.key: kv.value for kv in inst.diagnostics[-1][1].values}
