@@ -1,8 +1,8 @@
 """
 The closed loop of a scenario without ROS, as fast as it can run.
 
-The same core objects as the nodes (a :class:`dynsim_ros.numerics.simulation.Simulation`
-of the plant with the node's integrator, input policy and step, a
+The same core objects as the nodes (the plant node's own
+:class:`dynsim_ros.cores.plant.PlantCore`, a
 :class:`dynsim_ros.sensors.SensorModel`, the controller object, the same
 signal profiles) are stepped on the plant's frame grid ``t_n = n h``.  The
 sensor samples every ``sensor.sample_time``, the controller updates every
@@ -45,11 +45,17 @@ millisecond on one host) and jitter.  Everything starts together at
 rest until the step, so this changes nothing).
 
 The controller node's behaviour is kept: before the first measurement it
-commands ``failsafe_command``; a plant input sample outside the input's
-range is ignored (the previous one stays), as the plant node does.
+commands ``failsafe_command``.  The plant is its node's core, driven one
+frame at a time (:meth:`~dynsim_ros.cores.plant.PlantCore.step`) with each
+sample offered at the time it is in force: a sample outside the input's
+range is ignored (the previous one stays), an input without a sample or
+older than ``input_timeout`` takes its failsafe value, the plant publishes
+every ``publish_every``-th frame, and a frame whose result is not finite
+puts the plant in its fault state (it publishes no more; the trace's
+``extra['warnings']`` says why), exactly as the plant node does.
 
 Faults: the plant's actuator faults (its ``<input>.fault*`` parameters) act
-on the inputs each frame as in the plant node, and the sensor's as in the
+on the inputs each frame in the plant core, and the sensor's as in the
 sensor node.  A scheduled fault (:mod:`dynsim_ros.loop.fault_schedule`)
 takes effect at the first frame at or after its time: its parameters are
 set on the plant's actuators or the sensor model then, which online is the
@@ -59,6 +65,7 @@ frame whose step the runner's parameter set reaches first.
 import math
 
 from dynsim_ros.control import controller_class
+from dynsim_ros.cores.plant import PlantCore
 from dynsim_ros.faults.actuator import ActuatorFaults
 from dynsim_ros.loop.traces import Series, Trace
 from dynsim_ros.metrics import peak_abs
@@ -90,9 +97,34 @@ def plant_setup(scenario):
         input, an integrator or policy that cannot serve, an unstable step).
 
     """
+    return setup_plant(scenario.plant, _plant_values(scenario))
+
+
+def _plant_values(scenario):
+    """Return the plant node's validated values of the scenario (no fault parameters)."""
     values = {k: v for k, v in scenario.params['plant'].items()
               if not k.startswith('qos_overrides.') and not plant_settings.is_fault_parameter(k)}
-    return setup_plant(scenario.plant, plant_settings.validate(scenario.plant, values))
+    return plant_settings.validate(scenario.plant, values)
+
+
+def build_plant(scenario, log=None):
+    """
+    Return the scenario's :class:`PlantCore`, as its node builds it, and its fault values.
+
+    The actuator faults of the plant block are in force from ``t = 0``;
+    ``log`` is the core's (see :class:`PlantCore`).
+
+    Raises
+    ------
+    ValueError
+        For parameters the plant node would refuse.
+
+    """
+    values = _plant_values(scenario)
+    core = PlantCore(setup_plant(scenario.plant, values), values, log)
+    _, fault_values = build_actuators(scenario, core.simulation.model)
+    core.configure_faults(fault_values, 0)
+    return core, fault_values
 
 
 def build_controller(scenario):
@@ -143,17 +175,6 @@ def check(scenario):
 def _ratio(scenario, role):
     """Return a node's sample time in plant frames."""
     return max(1, round(scenario.sample_time(role) / scenario.step_size))
-
-
-def _value_of(sim, name):
-    """Return a function of the input vector giving the plant state or output ``name``."""
-    outputs = tuple(sim.model.output_names)
-    states = tuple(sim.model.state_names)
-    if name in outputs:
-        i = outputs.index(name)
-        return lambda u: float(sim.outputs(u)[i])
-    i = states.index(name)
-    return lambda u: float(sim.x[i])
 
 
 def build_actuators(scenario, model):
@@ -217,8 +238,9 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
     delayed = transport == 'sample'
     duration = scenario.duration if duration is None else float(duration)
     step = scenario.step
-    setup = plant_setup(scenario)
-    sim = setup.simulation
+    errors = []                             # the plant core's errors (its fault)
+    plant, fault_values = build_plant(
+        scenario, lambda level, text, kind=None: errors.append(text) if level == 'error' else None)
     sensor = build_sensor(scenario)
     controller = build_controller(scenario)
     setpoint = scenario.setpoint_signal
@@ -230,13 +252,7 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
     k_step = k_signal if signal is not None else k_control
     t_step = math.ceil(step.time / (k_step * h) - 1e-9) * k_step * h
     frames = int(math.ceil((t_step + duration) / h - 1e-9)) + 1
-    names = tuple(sim.model.input_names)
-    i_cmd = names.index(scenario.command_input)
-    i_dist = names.index(scenario.disturbance_input) if signal is not None else None
-    ranges = [sim.model.input_range(n) for n in names]
     failsafe_command = float(scenario.params['controller'].get('failsafe_command', 0.0))
-    value = _value_of(sim, scenario.controlled_output)
-    publish_every = int(scenario.plant_setting('publish_every'))
     sensor_event = event_triggered(scenario.params['sensor'])
     control_event = event_triggered(scenario.params['controller'])
     # The nodes' check of an event trigger's input interval against sample_time.
@@ -244,42 +260,36 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
                  for role, on in (('sensor', sensor_event), ('controller', control_event))
                  if on}
 
-    actuators, fault_values = build_actuators(scenario, sim.model)
     events = _events(scenario, t_step, h)
-    latest = setup.failsafe.copy()          # the latest accepted sample of every input
+    # A sample made at frame n's start is in force from then (none), or just after (sample).
+    lag = 1 if delayed else 0
     measurement = None                      # the latest measurement the controller has
     latest_published = previous = None      # the last two published controlled outputs
     out, sp_rec, meas_rec, cmd_rec, dist_rec = [], [], [], [], []
 
-    def accept(i, sample):
-        """Take an input sample as the plant node does: in range, else keep the old one."""
-        low, high = ranges[i]
-        if math.isfinite(sample) and low <= sample <= high:
-            latest[i] = sample
-
     with np.errstate(all='ignore'):
         for n in range(frames):
             t = n * h
-            t_ns = round(t * 1e9)
+            t_ns = n * plant.period
             for node, params in events.get(n, ()):
                 if node == 'plant':
                     fault_values.update(params)
-                    actuators.configure(fault_values, t)
+                    plant.configure_faults(fault_values, t_ns)
                 else:
                     sensor.update(**params)
-            before = latest.copy()
             # The plant publishes frame n with the inputs in force at its start.
-            if n % publish_every == 0:
-                y = value(actuators(before, t_ns))
+            published = plant.step(t_ns, ahead=False)
+            if published:
+                y = published[0].values[scenario.controlled_output]
                 out.append((t, y))
                 previous, latest_published = latest_published, y
             if signal is not None and n % k_signal == 0:
                 d = float(signal(t))
                 dist_rec.append((t, d))
-                accept(i_dist, d)
+                plant.offer(scenario.disturbance_input, d, t_ns + lag, ordered=False)
             fresh = None
             if sensor_event:
-                if n % publish_every == 0:
+                if published:
                     intervals['sensor'].add(t_ns)
                     fresh = sensor.sample(latest_published)
             elif n % k_sensor == 0:
@@ -299,11 +309,9 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
                     command = failsafe_command if used is None else \
                         controller.update(r, used)
                     cmd_rec.append((t, command))
-                    accept(i_cmd, command)
+                    plant.offer(scenario.command_input, command, t_ns + lag, ordered=False)
             if fresh is not None:
                 measurement = fresh
-            frame_input = actuators(before if delayed else latest.copy(), t_ns)
-            sim.advance(lambda c, v=frame_input: v)
     note = (f"offline, transport '{transport}': " + (
         'one sample of delay on each hop (plant->sensor, sensor->controller, '
         'controller->plant), the online worst case' if delayed else
@@ -312,7 +320,7 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
         for role, what, on in (('sensor', 'plant frame', sensor_event),
                                ('controller', 'measurement', control_event)) if on)
     warnings = [f'the {role}: {check.message()}' for role, check in intervals.items()
-                if check.mismatch]
+                if check.mismatch] + [f'the plant: {text}' for text in errors]
     return Trace(mode='offline', output=Series.of(out), setpoint=Series.of(sp_rec),
                  measurement=Series.of(meas_rec), command=Series.of(cmd_rec),
                  disturbance=Series.of(dist_rec) if signal is not None else None,

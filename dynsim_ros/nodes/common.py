@@ -15,6 +15,7 @@ import math
 import os
 import re
 import sys
+import time
 
 from dynsim_ros.nodes import stop as stop_signals
 from dynsim_ros.settings.paramfile import ParamFileError, read_blocks, read_yaml
@@ -24,6 +25,7 @@ from rcl_interfaces.msg import ParameterType, SetParametersResult
 import rclpy
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 #: Shortest interval between two repeated warnings of one kind [s].
@@ -208,6 +210,67 @@ def params_files(args):
         elif ros and arg == '--params-file' and i + 1 < len(args):
             paths.append(args[i + 1])
     return paths
+
+
+def apply_bare_key_files(node, cli_args=None, use_global=True):
+    """
+    Give ``node`` the parameters of ``--params-file`` blocks keyed by its bare name.
+
+    rcl applies such a block only in the root namespace; the plant node
+    applies it in any (doc/plant.md), below the values rcl gave.  The files
+    are those of ``cli_args`` and, with ``use_global``, of ``sys.argv``; one
+    that cannot be read is left out (rcl has refused it already).
+
+    Raises
+    ------
+    StartupError
+        For a value that is no ROS parameter value.
+
+    """
+    if node.get_namespace() == '/':
+        return  # rcl applies bare keys itself
+    args = (list(sys.argv[1:]) if use_global else []) + list(cli_args or ())
+    values = {}
+    for path in params_files(args):
+        try:
+            blocks = read_blocks(path)
+        except ParamFileError:
+            continue
+        values.update(v for key, params in blocks if key == node.get_name()
+                      for v in params.items())
+    overrides = node._parameter_overrides
+    for name, value in values.items():
+        if name not in overrides:
+            try:
+                overrides[name] = Parameter(name, value=_to_ros(value))
+            except TypeError:
+                raise StartupError(str(ParameterError(
+                    name, value, 'a number, string, boolean or list of them'))) from None
+
+
+def throttled_log(node, period=WARN_PERIOD):
+    """
+    Return ``log(level, text, kind=None)`` for a core: ``node``'s logger.
+
+    ``level`` is ``info``, ``warn`` or ``error``; a message with a ``kind``
+    is logged at most once per ``period`` [s] of wall time per kind.
+    """
+    last = {}
+
+    def log(level, text, kind=None):
+        if kind is not None:
+            now = time.monotonic()
+            if now - last.get(kind, -period) < period:
+                return
+            last[kind] = now
+        # One call site per severity: rclpy refuses another severity at the same site.
+        if level == 'info':
+            node.get_logger().info(text)
+        elif level == 'warn':
+            node.get_logger().warning(text)
+        else:
+            node.get_logger().error(text)
+    return log
 
 
 def _file_problem(path):
