@@ -173,7 +173,7 @@ def test_a_sample_out_of_range_is_refused_and_the_previous_one_stays():
                                                                   rel=1e-12)
     warnings = [(t, kind) for lvl, t, kind in log if lvl == 'warn']
     assert len(warnings) == 4 and {kind for _, kind in warnings} == {'input rejected'}
-    assert "outside the allowed range [0, 0.1]" in warnings[0][0]
+    assert 'outside the allowed range [0, 0.1]' in warnings[0][0]
 
 
 def test_only_every_publish_every_th_frame_is_published():
