@@ -1,11 +1,10 @@
 """
 The closed loop of a scenario without ROS, as fast as it can run.
 
-The same core objects as the nodes (a :class:`dynsim_ros.numerics.simulation.Simulation`
-of the plant with the node's integrator, input policy and step, and the
-sensor, controller and signal nodes' cores, :mod:`dynsim_ros.cores`, which
-hold those nodes' whole behaviour) are stepped on the plant's frame grid
-``t_n = n h``.  The sensor samples every ``sensor.sample_time``, the
+The nodes' own cores (:mod:`dynsim_ros.cores`: the plant node's
+:class:`~dynsim_ros.cores.plant.PlantCore` and the sensor, controller and
+signal cores, which hold those nodes' whole behaviour) are stepped on the
+plant's frame grid ``t_n = n h``.  The sensor samples every ``sensor.sample_time``, the
 controller updates every ``controller.sample_time`` and the signal node
 publishes every ``signal.sample_time`` (all whole multiples of ``h``), at
 frame starts.  The plant output exists only at the frames the plant
@@ -46,13 +45,18 @@ rest until the step, so this changes nothing).
 
 The controller node's behaviour is its core's: before the first measurement
 it commands ``failsafe_command``, a measurement older than
-``measurement_timeout`` is stale (``stale_action``); a plant input sample
-outside the input's range is ignored (the previous one stays), as the plant
-node does.
+``measurement_timeout`` is stale (``stale_action``).  The plant is its node's
+core, driven one frame at a time (:meth:`~dynsim_ros.cores.plant.PlantCore.step`)
+with each sample offered at the time it is in force: a sample outside the
+input's range is ignored (the previous one stays), an input without a sample
+or older than ``input_timeout`` takes its failsafe value, the plant publishes
+every ``publish_every``-th frame, and a frame whose result is not finite puts
+the plant in its fault state (it publishes no more; the trace's
+``extra['warnings']`` says why), exactly as the plant node does.
 
 Faults: the plant's actuator faults (its ``<input>.fault*`` parameters) act
-on the inputs each frame as in the plant node, and the sensor's as in the
-sensor node.  A scheduled fault (:mod:`dynsim_ros.loop.scenario.fault_schedule`)
+on the inputs each frame in the plant core, and the sensor's in the sensor
+core.  A scheduled fault (:mod:`dynsim_ros.loop.scenario.fault_schedule`)
 takes effect at the first frame at or after its time: its parameters are
 set on the plant's actuators or the sensor model then, which online is the
 frame whose step the runner's parameter set reaches first.
@@ -61,12 +65,14 @@ frame whose step the runner's parameter set reaches first.
 import math
 
 from dynsim_ros.cores.controller import ControllerCore
+from dynsim_ros.cores.plant import PlantCore
 from dynsim_ros.cores.sensor import SensorCore
 from dynsim_ros.cores.signal_source import SignalCore
 from dynsim_ros.faults.actuator import ActuatorFaults
 from dynsim_ros.loop.judging.traces import Series, Trace
 from dynsim_ros.metrics import peak_abs
 from dynsim_ros.params.spec import validate_all
+from dynsim_ros.runtime.diagnostics import PLANT
 from dynsim_ros.settings import plant as plant_settings
 from dynsim_ros.settings.plant_setup import setup_plant
 import numpy as np
@@ -89,9 +95,34 @@ def plant_setup(scenario):
         input, an integrator or policy that cannot serve, an unstable step).
 
     """
+    return setup_plant(scenario.plant, _plant_values(scenario))
+
+
+def _plant_values(scenario):
+    """Return the plant node's validated values of the scenario (no fault parameters)."""
     values = {k: v for k, v in scenario.params['plant'].items()
               if not k.startswith('qos_overrides.') and not plant_settings.is_fault_parameter(k)}
-    return setup_plant(scenario.plant, plant_settings.validate(scenario.plant, values))
+    return plant_settings.validate(scenario.plant, values)
+
+
+def build_plant(scenario, log=None):
+    """
+    Return the scenario's :class:`PlantCore`, as its node builds it, and its fault values.
+
+    The actuator faults of the plant block are in force from ``t = 0``;
+    ``log`` is the core's (see :class:`PlantCore`).
+
+    Raises
+    ------
+    ValueError
+        For parameters the plant node would refuse.
+
+    """
+    values = _plant_values(scenario)
+    core = PlantCore(setup_plant(scenario.plant, values), values, log)
+    _, fault_values = build_actuators(scenario, core.simulation.model)
+    core.configure_faults(fault_values, 0)
+    return core, fault_values
 
 
 def build_controller(scenario):
@@ -133,17 +164,6 @@ def check(scenario):
     build_controller(scenario)
     build_signal(scenario)
     return setup
-
-
-def _value_of(sim, name):
-    """Return a function of the input vector giving the plant state or output ``name``."""
-    outputs = tuple(sim.model.output_names)
-    states = tuple(sim.model.state_names)
-    if name in outputs:
-        i = outputs.index(name)
-        return lambda u: float(sim.outputs(u)[i])
-    i = states.index(name)
-    return lambda u: float(sim.x[i])
 
 
 def build_actuators(scenario, model):
@@ -263,11 +283,11 @@ class _Nodes:
                                    ('controller', 'measurement', self.controller.event))
             if on)
 
-    def trace(self, output, transport, t_step):
+    def trace(self, output, transport, t_step, plant_errors=()):
         """Return the run's :class:`Trace` with the plant's ``output`` records."""
         warnings = [f'the {role}: {core.interval_problem()}'
                     for role, core in (('sensor', self.sensor), ('controller', self.controller))
-                    if core.interval_problem()]
+                    if core.interval_problem()] + [f'the plant: {text}' for text in plant_errors]
         return Trace(mode='offline', output=Series.of(output),
                      setpoint=Series.of(self.setpoint),
                      measurement=Series.of(self.measurement), command=Series.of(self.command),
@@ -303,57 +323,41 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
         raise ValueError(f"unknown transport '{transport}'; use one of {', '.join(TRANSPORTS)}")
     delayed = transport == 'sample'
     duration = scenario.duration if duration is None else float(duration)
-    setup = plant_setup(scenario)
-    sim = setup.simulation
+    errors = []                             # the plant core's errors (its fault)
+    plant, fault_values = build_plant(
+        scenario, lambda level, text, kind=None: errors.append(text) if level == 'error' else None)
     nodes = _Nodes(scenario, delayed, controller_on)
     h = scenario.step_size
     t_step = nodes.step_time(scenario.step)
     frames = int(math.ceil((t_step + duration) / h - 1e-9)) + 1
-    names = tuple(sim.model.input_names)
-    i_cmd = names.index(scenario.command_input)
-    i_dist = names.index(scenario.disturbance_input) if nodes.signal is not None else None
-    ranges = [sim.model.input_range(n) for n in names]
-    value = _value_of(sim, scenario.controlled_output)
-    publish_every = int(scenario.plant_setting('publish_every'))
-
-    actuators, fault_values = build_actuators(scenario, sim.model)
     events = _events(scenario, t_step, h)
-    latest = setup.failsafe.copy()          # the latest accepted sample of every input
+    # A sample made at frame n's start is in force from then (none), or just after (sample).
+    lag = 1 if delayed else 0
     latest_published = previous = None      # the last two published controlled outputs
     out = []
-
-    def accept(i, sample):
-        """Take an input sample as the plant node does: in range, else keep the old one."""
-        low, high = ranges[i]
-        if math.isfinite(sample) and low <= sample <= high:
-            latest[i] = sample
-
     with np.errstate(all='ignore'):
         for n in range(frames):
-            t = n * h
-            t_ns = round(t * 1e9)
+            t, t_ns = n * h, n * plant.period
             for node, params in events.get(n, ()):
-                if node == 'plant':
+                if node == PLANT:
                     fault_values.update(params)
-                    actuators.configure(fault_values, t)
+                    plant.configure_faults(fault_values, t_ns)
                 else:
                     nodes.sensor.change(params, t)
-            before = latest.copy()
             # The plant publishes frame n with the inputs in force at its start.
-            published = n % publish_every == 0
+            published = plant.step(t_ns, ahead=False)
             if published:
-                y = value(actuators(before, t_ns))
+                y = published[0].values[scenario.controlled_output]
                 out.append((t, y))
                 previous, latest_published = latest_published, y
             d = nodes.disturbance(n, t)
             if d is not None:
-                accept(i_dist, d)
-            command = nodes.sense_and_control(n, t, t_ns, published, latest_published, previous)
+                plant.offer(scenario.disturbance_input, d, t_ns + lag, ordered=False)
+            command = nodes.sense_and_control(n, t, t_ns, bool(published), latest_published,
+                                              previous)
             if command is not None:
-                accept(i_cmd, command)
-            frame_input = actuators(before if delayed else latest.copy(), t_ns)
-            sim.advance(lambda c, v=frame_input: v)
-    return nodes.trace(out, transport, t_step)
+                plant.offer(scenario.command_input, command, t_ns + lag, ordered=False)
+    return nodes.trace(out, transport, t_step, errors)
 
 
 def passive_peak(scenario, duration=None):
