@@ -8,11 +8,17 @@ every step (a tank level never below zero, never above the rim).  Linear
 models also give ``A, B, C, D``; every model can be linearised.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
 from dynsim_ros.params.spec import Param, validate_all
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 
-def input_limit(name, default, unit, what):
+def input_limit(name: str, default: float, unit: str, what: str) -> Param:
     """
     Return the spec of parameter ``max_<name>``: the largest sample of input ``name``.
 
@@ -52,30 +58,32 @@ class Model:
 
     """
 
-    name = ''
-    parameters = ()
+    name: str = ''
+    parameters: tuple[Param, ...] = ()
     #: Whether ``f`` and ``g`` are linear in ``x`` and ``u`` (enables ``zoh``).
-    linear = False
-    state_names = ()
-    input_names = ()
-    output_names = ()
+    linear: bool = False
+    state_names: tuple[str, ...] = ()
+    input_names: tuple[str, ...] = ()
+    output_names: tuple[str, ...] = ()
     #: Allowed range of each input sample, by input name (see :meth:`input_range`).
-    input_ranges = {}
+    input_ranges: dict[str, tuple[float, float]] = {}
     #: SI unit of each state, input and output, by name; default none (see :meth:`unit`).
-    units = {}
+    units: dict[str, str] = {}
     #: Whether the model steps itself (``do_step(t, h, u)``, a Co-Simulation
     #: FMU): only the integrator ``fmu_cosimulation`` runs it.
-    cosimulation = False
+    cosimulation: bool = False
     #: Model time [s] at which the plant stops advancing; None: never.
-    stop_time = None
+    stop_time: float | None = None
+    #: The validated parameter values, by name (:func:`dynsim_ros.params.spec.validate_all`).
+    params: dict[str, Any]
 
-    def __init__(self, **values):
+    def __init__(self, **values: Any) -> None:
         self.parameters = self.parameter_specs(values)
         self.params = validate_all(self.parameters, values)
         self.configure()
 
     @classmethod
-    def parameter_specs(cls, values=None):
+    def parameter_specs(cls, values: Mapping[str, Any] | None = None) -> tuple[Param, ...]:
         """
         Return the parameter specifications of a model built from ``values``.
 
@@ -93,7 +101,7 @@ class Model:
         return tuple(cls.parameters)
 
     @classmethod
-    def setting_defaults(cls, values=None):
+    def setting_defaults(cls, values: Mapping[str, Any] | None = None) -> dict[str, Any]:
         """
         Return the plant node settings this model prefers by default, by name.
 
@@ -102,10 +110,10 @@ class Model:
         """
         return {}
 
-    def configure(self):
+    def configure(self) -> None:
         """Derive internal quantities from ``self.params``; may raise ParameterError."""
 
-    def succeed(self, previous):
+    def succeed(self, previous: Model) -> Model:
         """
         Return the model to use in place of ``previous`` at a run-time change.
 
@@ -115,27 +123,29 @@ class Model:
         """
         return self
 
-    def f(self, t, x, u):
+    def f(self, t: float, x: NDArray[np.float64],
+          u: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return the state derivative ``dx/dt`` at time ``t`` (seconds)."""
         raise NotImplementedError
 
-    def g(self, t, x, u):
+    def g(self, t: float, x: NDArray[np.float64],
+          u: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return the outputs, in ``output_names`` order."""
         raise NotImplementedError
 
-    def initial_state(self):
+    def initial_state(self) -> NDArray[np.float64]:
         """Return the initial state as a new float array."""
         raise NotImplementedError
 
-    def constrain(self, x):
+    def constrain(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """Return ``x`` projected onto the physical state set (default: unchanged)."""
         return x
 
-    def summary(self):
+    def summary(self) -> str:
         """Return what a start-up line should add about this model (default ``''``)."""
         return ''
 
-    def input_range(self, name):
+    def input_range(self, name: str) -> tuple[float, float]:
         """
         Return the allowed ``(low, high)`` of one input's samples.
 
@@ -145,11 +155,11 @@ class Model:
         """
         return self.input_ranges.get(name, (-np.inf, np.inf))
 
-    def unit(self, name):
+    def unit(self, name: str) -> str:
         """Return the SI unit of a state, input or output, or ``''`` if it has none."""
         return self.units.get(name, '')
 
-    def health(self, x):
+    def health(self, x: NDArray[np.float64]) -> list[str]:
         """
         Return notes on the model's condition, e.g. ``['tank 1 empty']``.
 
@@ -158,7 +168,8 @@ class Model:
         """
         return []
 
-    def matrices(self):
+    def matrices(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
+                                NDArray[np.float64]]:
         """
         Return ``(A, B, C, D)`` of a linear model.
 
@@ -170,7 +181,8 @@ class Model:
         """
         raise TypeError(f"model '{self.name}' is nonlinear and has no A, B, C, D")
 
-    def linearize(self, x=None, u=None, t=0.0):
+    def linearize(self, x: ArrayLike | None = None, u: ArrayLike | None = None,
+                  t: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """
         Return ``(A, B)``: the Jacobians of ``f`` about ``(x, u)``.
 
@@ -181,12 +193,14 @@ class Model:
         if self.linear:
             a, b, _, _ = self.matrices()
             return a, b
-        x = self.initial_state() if x is None else np.asarray(x, float)
-        u = np.zeros(len(self.input_names)) if u is None else np.asarray(u, float)
-        return _jacobian(lambda v: self.f(t, v, u), x), _jacobian(lambda v: self.f(t, x, v), u)
+        x0 = self.initial_state() if x is None else np.asarray(x, float)
+        u0 = np.zeros(len(self.input_names)) if u is None else np.asarray(u, float)
+        return (_jacobian(lambda v: self.f(t, v, u0), x0),
+                _jacobian(lambda v: self.f(t, x0, v), u0))
 
 
-def _jacobian(fun, v):
+def _jacobian(fun: Callable[[NDArray[np.float64]], ArrayLike],
+              v: ArrayLike) -> NDArray[np.float64]:
     """Central-difference Jacobian of ``fun`` at ``v``."""
     v = np.asarray(v, float)
     f0 = np.asarray(fun(v), float)

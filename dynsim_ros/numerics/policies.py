@@ -20,50 +20,80 @@ with :meth:`InputPolicy.record`, then the integrator calls
   on the frame grid is not felt by the frame that ends at it.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Protocol
+
 from dynsim_ros.numerics.integrators import INTEGRATORS
 from dynsim_ros.params.spec import lookup
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+#: An input as a known function of time: ``function(t)`` is the input vector at ``t`` [s].
+InputFunction = Callable[[float], ArrayLike]
 
 
 class PolicyError(ValueError):
     """A policy that cannot serve the chosen integrator; the message says why."""
 
 
+class Stages(Protocol):
+    """
+    What a policy asks of an integrator: its name and stage times.
+
+    An :class:`~dynsim_ros.numerics.integrators.base.Integrator` is one; so is
+    the stand-in of a frame of sub-steps (:class:`dynsim_ros.numerics.simulation.Simulation`).
+    """
+
+    @property
+    def name(self) -> str:
+        """Return the method's name."""
+
+    @property
+    def stage_times(self) -> tuple[float, ...]:
+        """Return the fractions of the frame at which the next step samples inputs."""
+
+    @property
+    def realtime_compatible(self) -> bool:
+        """Return whether no stage needs an input from the end of the frame."""
+
+
 class InputPolicy:
     """Base class: keeps the last three frame-start samples."""
 
-    name = ''
+    name: str = ''
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget every sample."""
-        self._history = []
-        self._frame = {}
+        self._history: list[NDArray[np.float64]] = []
+        self._frame: dict[float, NDArray[np.float64]] = {}
         self._t = 0.0
         self._h = 0.0
 
-    def check(self, integrator):
+    def check(self, integrator: Stages) -> None:
         """Raise :class:`PolicyError` when this policy cannot serve ``integrator``."""
 
-    def sample_times(self, integrator):
+    def sample_times(self, integrator: Stages) -> tuple[float, ...]:
         """Return the fractions of the frame at which samples must be recorded."""
         return (0.0,)
 
-    def begin_frame(self, t, h):
+    def begin_frame(self, t: float, h: float) -> None:
         """Open the frame starting at ``t`` [s] of length ``h`` [s]."""
         self._t, self._h = t, h
         self._frame = {}
 
-    def record(self, c, u):
+    def record(self, c: float, u: ArrayLike) -> None:
         """Record the input sample taken at ``t_n + c h``."""
         u = np.array(u, dtype=float)
         self._frame[c] = u
         if c == 0.0:
             self._history = [u] + self._history[:2]
 
-    def input_at(self, c):
+    def input_at(self, c: float) -> NDArray[np.float64]:
         """Return the input for the stage at ``t_n + c h``."""
         raise NotImplementedError
 
@@ -73,7 +103,7 @@ class Hold(InputPolicy):
 
     name = 'hold'
 
-    def input_at(self, c):
+    def input_at(self, c: float) -> NDArray[np.float64]:
         """Return the frame-start sample."""
         return self._history[0]
 
@@ -83,7 +113,7 @@ class Subframe(InputPolicy):
 
     name = 'subframe'
 
-    def check(self, integrator):
+    def check(self, integrator: Stages) -> None:
         """Refuse a method with a stage at the frame end (real-time incompatible)."""
         if not integrator.realtime_compatible:
             others = [f"'{name}'" for name in STREAM_POLICIES if name != self.name]
@@ -96,11 +126,11 @@ class Subframe(InputPolicy):
                 f"{', '.join(others[:-1])} or {others[-1]} with it, or a compatible method "
                 f"({', '.join(compatible)})")
 
-    def sample_times(self, integrator):
+    def sample_times(self, integrator: Stages) -> tuple[float, ...]:
         """Return the integrator's stage times."""
         return tuple(sorted(set(integrator.stage_times) | {0.0}))
 
-    def input_at(self, c):
+    def input_at(self, c: float) -> NDArray[np.float64]:
         """Return the sample taken at this stage time."""
         return self._frame[c]
 
@@ -110,7 +140,7 @@ class ExtrapolateLinear(InputPolicy):
 
     name = 'extrapolate_linear'
 
-    def input_at(self, c):
+    def input_at(self, c: float) -> NDArray[np.float64]:
         """Return the linear extrapolation to ``t_n + c h``."""
         u = self._history
         if len(u) < 2:
@@ -123,7 +153,7 @@ class ExtrapolateQuadratic(InputPolicy):
 
     name = 'extrapolate_quadratic'
 
-    def input_at(self, c):
+    def input_at(self, c: float) -> NDArray[np.float64]:
         """Return the quadratic extrapolation to ``t_n + c h``."""
         u = self._history
         if len(u) < 3:
@@ -138,7 +168,7 @@ class Delay(InputPolicy):
 
     name = 'delay'
 
-    def input_at(self, c):
+    def input_at(self, c: float) -> NDArray[np.float64]:
         """Return the input at ``t_n + c h - h``."""
         u = self._history
         if len(u) < 2:
@@ -166,32 +196,32 @@ class Exact(InputPolicy):
 
     name = 'exact'
 
-    def __init__(self, function):
+    def __init__(self, function: InputFunction) -> None:
         self._function = function
         self._before = getattr(function, 'before', function)
         super().__init__()
 
-    def sample_times(self, integrator):
+    def sample_times(self, integrator: Stages) -> tuple[float, ...]:
         """Return no times: nothing needs recording."""
         return ()
 
-    def input_at(self, c):
+    def input_at(self, c: float) -> NDArray[np.float64]:
         """Return the input function at ``t_n + c h`` (just before it at the frame end)."""
         function = self._before if c >= 1.0 else self._function
         return np.asarray(function(self._t + c * self._h), dtype=float)
 
 
 #: Policies a node can use (all but ``exact``), by name.
-STREAM_POLICIES = {cls.name: cls for cls in (
+STREAM_POLICIES: dict[str, type[InputPolicy]] = {cls.name: cls for cls in (
     Hold, Subframe, ExtrapolateLinear, ExtrapolateQuadratic, Delay)}
 #: Every policy by name: the stream policies and ``exact`` (offline only).
-POLICIES = {**STREAM_POLICIES, Exact.name: Exact}
+POLICIES: dict[str, type[InputPolicy]] = {**STREAM_POLICIES, Exact.name: Exact}
 POLICY_NAMES = tuple(POLICIES)
 #: The policy of a plant node (and of ``advise``) unless another is chosen.
 DEFAULT_POLICY = Hold.name
 
 
-def make_policy(name, function=None):
+def make_policy(name: str, function: InputFunction | None = None) -> InputPolicy:
     """
     Return a new input policy called ``name``.
 

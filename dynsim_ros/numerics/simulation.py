@@ -17,7 +17,22 @@ and inputs that change at frame boundaries, a frame of ``k`` sub-steps gives
 the numbers of ``k`` frames of step ``h / k``.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any, TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:  # imported for the annotations only (no import at run time)
+    from dynsim_ros.models.base import Model
+    from dynsim_ros.numerics.integrators.base import Integrator
+    from dynsim_ros.numerics.policies import InputPolicy, Stages
+
+#: What :meth:`Simulation.snapshot` returns: the state, the frame count and copies of
+#: the integrator's and the policy's attributes.
+Snapshot = tuple[NDArray[np.float64], int, dict[str, Any], dict[str, Any]]
 
 
 class Simulation:
@@ -41,7 +56,8 @@ class Simulation:
 
     """
 
-    def __init__(self, model, integrator, policy, step_size, t0=0.0, substeps=1):
+    def __init__(self, model: Model, integrator: Integrator, policy: InputPolicy,
+                 step_size: float, t0: float = 0.0, substeps: int = 1) -> None:
         integrator.check(model)
         policy.check(integrator)
         if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
@@ -55,7 +71,7 @@ class Simulation:
         self.reset()
 
     @property
-    def end_frame(self):
+    def end_frame(self) -> int | None:
         """
         Return the index of the model's last frame, or None when it has no stop time.
 
@@ -69,22 +85,22 @@ class Simulation:
         return max(whole_frames(stop, self.step_size)[0], 0)
 
     @property
-    def finished(self):
+    def finished(self) -> bool:
         """Return whether the simulation has reached the model's stop time."""
         end = self.end_frame
         return end is not None and self.n >= end
 
     @property
-    def inner_step(self):
+    def inner_step(self) -> float:
         """Return the integration step ``step_size / substeps`` [s]."""
         return self.step_size / self.substeps
 
     @property
-    def t(self):
+    def t(self) -> float:
         """Return the simulated time of the current frame [s]."""
         return self.t0 + self.n * self.step_size
 
-    def reset(self, t0=None):
+    def reset(self, t0: float | None = None) -> None:
         """Return to the initial state; clear integrator and input history."""
         if t0 is not None:
             self.t0 = float(t0)
@@ -93,13 +109,13 @@ class Simulation:
         self.integrator.reset()
         self.policy.reset()
 
-    def sample_times(self):
+    def sample_times(self) -> tuple[float, ...]:
         """Return the fractions of the next frame at which inputs are sampled."""
         if self.substeps == 1:
             return self.policy.sample_times(self.integrator)
         return self.policy.sample_times(_InnerStages(self.integrator, self.substeps))
 
-    def advance(self, sample):
+    def advance(self, sample: Callable[[float], ArrayLike]) -> None:
         """
         Run one frame.
 
@@ -137,16 +153,16 @@ class Simulation:
         x = self.x
         for j in range(k):
             x = self.integrator.step(self.model, t + j * inner, x, inner,
-                                     lambda c, j=j: policy.input_at((j + c) / k))
+                                     _sub_step_input(policy, j, k))
             x = self.model.constrain(np.asarray(x, dtype=float))
         self.x = x
         self.n += 1
 
-    def snapshot(self):
+    def snapshot(self) -> Snapshot:
         """Return everything :meth:`advance` changes, for :meth:`restore` (cheap)."""
         return self.x, self.n, _attributes(self.integrator), _attributes(self.policy)
 
-    def restore(self, snapshot):
+    def restore(self, snapshot: Snapshot) -> None:
         """Go back to a :meth:`snapshot` of this simulation (same integrator and policy)."""
         self.x, self.n, integrator, policy = snapshot
         for obj, saved in ((self.integrator, integrator), (self.policy, policy)):
@@ -154,15 +170,16 @@ class Simulation:
             state.clear()
             state.update(_copied(saved))
 
-    def outputs(self, u):
+    def outputs(self, u: ArrayLike) -> NDArray[np.float64]:
         """Return the model outputs at the current frame for input ``u``."""
         return np.asarray(self.model.g(self.t, self.x, np.asarray(u, dtype=float)), float)
 
-    def derivative(self, u):
+    def derivative(self, u: ArrayLike) -> NDArray[np.float64]:
         """Return ``f(t, x, u)`` at the current frame."""
         return np.asarray(self.model.f(self.t, self.x, np.asarray(u, dtype=float)), float)
 
-    def replace(self, model=None, integrator=None, policy=None):
+    def replace(self, model: Model | None = None, integrator: Integrator | None = None,
+                policy: InputPolicy | None = None) -> None:
         """
         Use a new model, integrator and/or policy from the next frame on.
 
@@ -183,16 +200,22 @@ class Simulation:
             integrator.reset()
         self.model, self.integrator, self.policy = model, integrator, policy
 
-    def replace_model(self, model):
+    def replace_model(self, model: Model) -> None:
         """Use ``model`` from the next frame on, keeping the state and the time."""
         self.replace(model=model)
 
-    def replace_integrator(self, integrator):
+    def replace_integrator(self, integrator: Integrator) -> None:
         """Use ``integrator`` from the next frame on, keeping the state and the time."""
         self.replace(integrator=integrator)
 
 
-def _attributes(obj):
+def _sub_step_input(policy: InputPolicy, j: int,
+                    k: int) -> Callable[[float], NDArray[np.float64]]:
+    """Return ``u_at(c)`` of sub-step ``j`` of ``k``: the input at frame part ``(j + c) / k``."""
+    return lambda c: policy.input_at((j + c) / k)
+
+
+def _attributes(obj: object) -> dict[str, Any]:
     """
     Return a copy of the attributes of an integrator or policy, enough to restore it.
 
@@ -204,7 +227,7 @@ def _attributes(obj):
     return _copied(vars(obj))
 
 
-def _copied(state):
+def _copied(state: Mapping[str, Any]) -> dict[str, Any]:
     """Return ``state`` with its lists and dicts copied one level."""
     return {k: v.copy() if isinstance(v, (list, dict)) else v for k, v in state.items()}
 
@@ -220,7 +243,7 @@ class _InnerStages:
     include its steady ones).
     """
 
-    def __init__(self, integrator, k):
+    def __init__(self, integrator: Stages, k: int) -> None:
         self.name = integrator.name
         self.realtime_compatible = integrator.realtime_compatible
         times = set(integrator.stage_times) | {0.0}

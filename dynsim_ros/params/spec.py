@@ -8,20 +8,26 @@ everywhere.  Every rejection is a :class:`ParameterError` whose message names
 the parameter, the value and what is allowed.
 """
 
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 import math
 import numbers
+from typing import Any, cast, SupportsInt, TypeVar
 
 KINDS = ('float', 'int', 'bool', 'str', 'float_list', 'str_list')
 
 #: "No limit" for a bound that is a parameter (ROS doubles must be finite).
 NO_LIMIT = 1.0e300
 
+_Entry = TypeVar('_Entry')
+
 
 class ParameterError(ValueError):
     """A parameter value that is not allowed; the message says why."""
 
-    def __init__(self, name, value, allowed):
+    def __init__(self, name: str, value: object, allowed: str) -> None:
         self.name = name
         self.value = value
         self.allowed = allowed
@@ -49,7 +55,7 @@ class Param:
         Bounds for numbers (and for every element of a number list).
     min_exclusive, max_exclusive : bool
         Whether the bounds themselves are excluded.
-    choices : tuple or None
+    choices : tuple of str or None
         Allowed values for a ``str`` parameter.
     length : int or None
         Required length of a list parameter.
@@ -63,15 +69,15 @@ class Param:
     description: str
     kind: str = 'float'
     unit: str = ''
-    minimum: float = None
-    maximum: float = None
+    minimum: float | None = None
+    maximum: float | None = None
     min_exclusive: bool = False
     max_exclusive: bool = False
-    choices: tuple = None
-    length: int = None
+    choices: tuple[str, ...] | None = None
+    length: int | None = None
     read_only: bool = False
 
-    def allowed(self):
+    def allowed(self) -> str:
         """Return the allowed values as text, e.g. ``a number > 0 [m^2]``."""
         if self.choices is not None:
             return 'one of ' + ', '.join(repr(c) for c in self.choices)
@@ -94,13 +100,16 @@ class Param:
             what += f' [{self.unit}]'
         return what
 
-    def describe(self):
+    def describe(self) -> str:
         """Return the description with the unit, for a ROS parameter descriptor."""
         return f'{self.description} [{self.unit}]' if self.unit else self.description
 
-    def validate(self, value):
+    def validate(self, value: Any) -> Any:
         """
         Return ``value`` coerced to this parameter's kind, or raise.
+
+        The result's type follows ``kind`` (``float``, ``int``, ``bool``, ``str``
+        or a tuple of floats or strings), which is why it is typed ``Any``.
 
         Raises
         ------
@@ -130,7 +139,7 @@ class Param:
             return tuple(items)
         return tuple(self._check_number(v, value) for v in items)
 
-    def _check_number(self, item, whole):
+    def _check_number(self, item: object, whole: object) -> int | float:
         """Check one number (``whole`` is the value reported on failure)."""
         integral = self.kind == 'int'
         if isinstance(item, bool) or not isinstance(item, numbers.Real):
@@ -138,20 +147,21 @@ class Param:
         if integral:
             if isinstance(item, float) and not item.is_integer():
                 raise ParameterError(self.name, whole, self.allowed())
-            item = int(item)
+            # A Real (int, float, a numpy scalar) converts; numbers.Real's stub does not say so.
+            number: int | float = int(cast(SupportsInt, item))
         else:
-            item = float(item)
-            if not math.isfinite(item):
+            number = float(item)
+            if not math.isfinite(number):
                 raise ParameterError(self.name, whole, self.allowed())
         low, high = self.minimum, self.maximum
-        if low is not None and (item < low or (self.min_exclusive and item == low)):
+        if low is not None and (number < low or (self.min_exclusive and number == low)):
             raise ParameterError(self.name, whole, self.allowed())
-        if high is not None and (item > high or (self.max_exclusive and item == high)):
+        if high is not None and (number > high or (self.max_exclusive and number == high)):
             raise ParameterError(self.name, whole, self.allowed())
-        return item
+        return number
 
 
-def validate_all(specs, values):
+def validate_all(specs: Sequence[Param], values: Mapping[str, Any]) -> dict[str, Any]:
     """
     Validate a mapping of values against a sequence of specifications.
 
@@ -182,7 +192,8 @@ def validate_all(specs, values):
             for p in specs}
 
 
-def lookup(registry, name, what, plural=None):
+def lookup(registry: Mapping[str, _Entry], name: str, what: str,
+           plural: str | None = None) -> _Entry:
     """
     Return ``registry[name]``: a registry's entry (a class) by its name.
 
@@ -200,7 +211,7 @@ def lookup(registry, name, what, plural=None):
                          + ', '.join(registry)) from None
 
 
-def as_list(value):
+def as_list(value: object) -> object:
     """
     Return a tuple ``value`` as a list, any other value as it is.
 
@@ -210,6 +221,6 @@ def as_list(value):
     return list(value) if isinstance(value, tuple) else value
 
 
-def as_lists(values):
+def as_lists(values: Mapping[str, object]) -> dict[str, object]:
     """Return ``{name: as_list(value)}`` of a dict of parameter values."""
     return {name: as_list(value) for name, value in values.items()}

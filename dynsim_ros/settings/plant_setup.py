@@ -19,18 +19,26 @@ functions at ``t = 0``; for a node and the loops they are the failsafe
 inputs, which a node uses before its first sample (zeros by default).
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from dynsim_ros.models import make_model
+from dynsim_ros.models.base import Model
 from dynsim_ros.numerics.integrators import make_integrator
-from dynsim_ros.numerics.integrators.root_error import plant_root_error
-from dynsim_ros.numerics.integrators.stability import check_step, StabilityError
+from dynsim_ros.numerics.integrators.base import Integrator
+from dynsim_ros.numerics.integrators.root_error import plant_root_error, RootErrorReport
+from dynsim_ros.numerics.integrators.stability import (
+    check_step, StabilityError, StabilityReport)
 from dynsim_ros.numerics.open_loop import input_function
-from dynsim_ros.numerics.policies import make_policy
+from dynsim_ros.numerics.policies import InputFunction, InputPolicy, make_policy
 from dynsim_ros.numerics.simulation import Simulation
 from dynsim_ros.params.spec import ParameterError
 from dynsim_ros.settings.plant import DEFAULTS, node_parameters, RESERVED_NAMES
 import numpy as np
+from numpy.typing import NDArray
 
 #: Appended to the stability message when an unstable step runs anyway.
 UNSTABLE_NOTE = ' (running anyway: allow_unstable is true)'
@@ -45,7 +53,9 @@ class PlantSetup:
     ----------
     plant : str
         The plant name (a key of :data:`dynsim_ros.models.MODELS`).
-    model, integrator, policy
+    model : dynsim_ros.models.base.Model
+    integrator : dynsim_ros.numerics.integrators.base.Integrator
+    policy : dynsim_ros.numerics.policies.InputPolicy
         The new core objects (a policy of the ``input_policy`` named).
     simulation : dynsim_ros.numerics.simulation.Simulation
         A new simulation of them at frame 0 (whose construction checks the
@@ -63,29 +73,31 @@ class PlantSetup:
         The inputs the stability check linearised about.
     inputs : callable or None
         ``u(t)`` of an open-loop run, else None.
+    substeps : int
+        Integration steps per frame.
 
     """
 
     plant: str
-    model: object
-    integrator: object
-    policy: object
+    model: Model
+    integrator: Integrator
+    policy: InputPolicy
     simulation: Simulation
     step_size: float
-    report: object
-    accuracy: object
-    failsafe: np.ndarray
-    operating_input: np.ndarray
-    inputs: object = None
+    report: StabilityReport
+    accuracy: RootErrorReport
+    failsafe: NDArray[np.float64]
+    operating_input: NDArray[np.float64]
+    inputs: InputFunction | None = None
     substeps: int = 1
 
     @property
-    def root_error(self):
+    def root_error(self) -> float | None:
         """Return the worst ``|e_lambda|`` at the step, or None without a nonzero eigenvalue."""
         return self.accuracy.root_error
 
     @property
-    def warning(self):
+    def warning(self) -> str:
         """Return the warning for an allowed unstable step, or ``''`` when stable."""
         if self.report.stable:
             return ''
@@ -93,7 +105,7 @@ class PlantSetup:
                                   self.substeps) + UNSTABLE_NOTE
 
 
-def inner_step_message(message, step_size, substeps):
+def inner_step_message(message: str, step_size: float, substeps: int) -> str:
     """
     Return a stability message about the inner step of ``substeps`` sub-steps.
 
@@ -111,7 +123,7 @@ def inner_step_message(message, step_size, substeps):
                            'choose more substeps, a smaller step_size,')
 
 
-def failsafe_vector(model, failsafe):
+def failsafe_vector(model: Model, failsafe: Sequence[float] | None) -> NDArray[np.float64]:
     """
     Return the input vector before any sample: ``failsafe`` checked, or zeros if empty.
 
@@ -136,7 +148,7 @@ def failsafe_vector(model, failsafe):
     return np.array(failsafe if failsafe else [0.0] * len(inputs), dtype=float)
 
 
-def check_names(model):
+def check_names(model: Model) -> None:
     """Raise a ParameterError when a state, input or output name is a node topic."""
     for key, names in (('state_names', model.state_names), ('input_names', model.input_names),
                        ('output_names', model.output_names)):
@@ -146,7 +158,8 @@ def check_names(model):
                                      f'the node itself ({", ".join(RESERVED_NAMES)})')
 
 
-def setup_plant(plant, values, inputs=None):
+def setup_plant(plant: str, values: Mapping[str, Any],
+                inputs: Callable[[Model], InputFunction] | None = None) -> PlantSetup:
     """
     Build and check the model, integrator, policy and failsafe inputs of a plant.
 
@@ -201,7 +214,8 @@ def setup_plant(plant, values, inputs=None):
                       accuracy, failsafe, u0, u, substeps)
 
 
-def open_loop_setup(plant, values, functions=None):
+def open_loop_setup(plant: str, values: Mapping[str, Any],
+                    functions: Mapping[str, Callable[[float], float]] | None = None) -> PlantSetup:
     """
     Return :func:`setup_plant` of an open-loop run with known input functions.
 

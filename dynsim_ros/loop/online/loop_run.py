@@ -8,6 +8,8 @@ returns a :class:`LoopResult`.  Users reach it as
 runs with it.
 """
 
+from __future__ import annotations
+
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 import json
@@ -18,11 +20,22 @@ import shlex
 import signal
 import subprocess
 import tempfile
+from typing import Any, TYPE_CHECKING, TypeAlias
 
 from dynsim_ros.loop.online.processes import executable, OnlineError
 from dynsim_ros.loop.output.results import read_csv
 from dynsim_ros.loop.scenario import load
 from dynsim_ros.loop.scenario.clocked import CLOCKS, CONTROLLERS
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:  # imported for the annotations only
+    from dynsim_ros.loop.scenario import Scenario
+
+#: A path given as a string or a path-like object.
+StrPath: TypeAlias = str | os.PathLike[str]
+#: A ``controller_command``: a command line, or a sequence of arguments (or paths).
+Command: TypeAlias = str | Sequence[StrPath]
 
 #: Wall seconds allowed for starting and stopping the nodes, beyond the run itself.
 START_STOP_SLACK = 120.0
@@ -70,18 +83,18 @@ class LoopResult:
     """
 
     scenario: str
-    metrics: dict
-    requirements: dict
+    metrics: dict[str, Any]
+    requirements: dict[str, bool]
     passed: bool
     healthy: bool
-    problems: list
-    trace: dict
+    problems: list[str]
+    trace: dict[str, NDArray[np.float64]]
     status: int
-    record: dict = field(default_factory=dict)
+    record: dict[str, Any] = field(default_factory=dict)
     output: str = ''
-    directory: pathlib.Path = None
+    directory: pathlib.Path | None = None
 
-    def summary(self):
+    def summary(self) -> str:
         """Return the requirements, metrics and problems in a few lines, for messages."""
         lines = [f'{self.scenario}: passed={self.passed} healthy={self.healthy}']
         lines += [f"  {'PASS' if ok else 'FAIL'} {name}"
@@ -91,7 +104,7 @@ class LoopResult:
         return '\n'.join(lines)
 
 
-def _loop_executable():
+def _loop_executable() -> str:
     """Return the installed ``loop`` console script."""
     try:
         return executable('loop')
@@ -99,7 +112,7 @@ def _loop_executable():
         raise LoopError(str(err)) from None
 
 
-def command_text(controller_command) -> str:
+def command_text(controller_command: Command) -> str:
     """
     Return a :func:`run_loop` ``controller_command`` as ``loop --controller-command`` text.
 
@@ -137,8 +150,9 @@ def command_text(controller_command) -> str:
     return text
 
 
-def loop_argv(scenario, *, clock='lockstep', controller='builtin', controller_command=None,
-              params_files=(), duration=None, real_time_factor=1.0):
+def loop_argv(scenario: str, *, clock: str = 'lockstep', controller: str = 'builtin',
+              controller_command: Command | None = None, params_files: Sequence[StrPath] = (),
+              duration: float | None = None, real_time_factor: float = 1.0) -> list[str]:
     """
     Return the ``loop`` arguments (after the executable) of a :func:`run_loop` call.
 
@@ -175,23 +189,25 @@ def loop_argv(scenario, *, clock='lockstep', controller='builtin', controller_co
     return argv
 
 
-def _domain_id(domain_id):
+def _domain_id(domain_id: int | None) -> str:
     """Return the ROS domain of a run: the argument, the environment's, or a random one."""
     if domain_id is not None:
         return str(int(domain_id))
     return os.environ.get('ROS_DOMAIN_ID') or str(random.randint(1, 100))
 
 
-def _timeout(scenario, clock, real_time_factor):
+def _timeout(scenario: Scenario, clock: str, real_time_factor: float) -> float:
     """Return the wall seconds a run may take before it is stopped."""
     simulated = scenario.step.time + scenario.duration
     rate = real_time_factor if clock == 'paced' else 1.0
     return START_STOP_SLACK + 3.0 * simulated / rate
 
 
-def run_loop(scenario, *, clock='lockstep', controller='builtin', controller_command=None,
-             params_files=(), duration=None, real_time_factor=1.0, domain_id=None,
-             directory=None, timeout=None):
+def run_loop(scenario: str, *, clock: str = 'lockstep', controller: str = 'builtin',
+             controller_command: Command | None = None, params_files: Sequence[StrPath] = (),
+             duration: float | None = None, real_time_factor: float = 1.0,
+             domain_id: int | None = None, directory: StrPath | None = None,
+             timeout: float | None = None) -> LoopResult:
     """
     Run a scenario as ``loop`` does and return its :class:`LoopResult`.
 
@@ -213,7 +229,7 @@ def run_loop(scenario, *, clock='lockstep', controller='builtin', controller_com
         it in the scenario's namespace, domain and clock; a program that
         cannot be started (not found, not executable) is a ``LoopError``
         with ``loop``'s one error line, before any node starts.
-    params_files : sequence of str
+    params_files : sequence of str or os.PathLike
         Extra ROS 2 parameters files (``loop --params-file``).
     duration : float, optional
         Seconds judged after the step (default: the scenario's).
@@ -221,7 +237,7 @@ def run_loop(scenario, *, clock='lockstep', controller='builtin', controller_com
         Rate of the paced clock.
     domain_id : int, optional
         ``ROS_DOMAIN_ID`` of the run (default: the environment's, else random).
-    directory : str or pathlib.Path, optional
+    directory : str or os.PathLike, optional
         Where ``result.json``, ``trace.csv`` and ``loop.log`` are written and
         kept (default: a temporary directory, removed afterwards).
     timeout : float, optional
@@ -256,7 +272,8 @@ def run_loop(scenario, *, clock='lockstep', controller='builtin', controller_com
     return _run(argv, directory, domain_id, timeout, keep=True)
 
 
-def _run(argv, directory, domain_id, timeout, keep):
+def _run(argv: list[str], directory: pathlib.Path, domain_id: int | None, timeout: float,
+         keep: bool) -> LoopResult:
     """Run ``loop`` with the outputs in ``directory``; return the result."""
     json_path, csv_path = directory / 'result.json', directory / 'trace.csv'
     log_path = directory / 'loop.log'
@@ -293,7 +310,7 @@ def _run(argv, directory, domain_id, timeout, keep):
         status=status, record=record, output=output, directory=directory if keep else None)
 
 
-def _tail(path, lines=40):
+def _tail(path: pathlib.Path, lines: int = 40) -> str:
     """Return the last lines of a log file."""
     try:
         return '\n'.join(path.read_text(errors='replace').splitlines()[-lines:])

@@ -15,19 +15,20 @@ from dynsim_ros.numerics.integrators.runge_kutta import (
 from dynsim_ros.numerics.integrators.zoh import ZeroOrderHold
 from dynsim_ros.params.spec import lookup
 
-INTEGRATORS = {cls.name: cls for cls in (
+INTEGRATORS: dict[str, type[Integrator]] = {cls.name: cls for cls in (
     Euler, Midpoint, Heun, RealTimeRK3, KuttaRK3, RK4, AB2, AB3, AB4, RTAM2, ZeroOrderHold,
     FMUCoSimulation)}
 
 #: The methods that integrate a model's ``f`` on the host: every one but those that
 #: let a model step itself (``fmu_cosimulation``), which have no stability polynomial.
-HOST_INTEGRATORS = {name: cls for name, cls in INTEGRATORS.items() if not cls.steps_model}
+HOST_INTEGRATORS: dict[str, type[Integrator]] = {
+    name: cls for name, cls in INTEGRATORS.items() if not cls.steps_model}
 
 __all__ = ['HOST_INTEGRATORS', 'INTEGRATORS', 'Integrator', 'IntegratorError',
            'make_integrator']
 
 
-def make_integrator(name):
+def make_integrator(name: str) -> Integrator:
     """
     Return a new integrator called ``name``.
 

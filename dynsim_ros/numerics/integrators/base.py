@@ -12,6 +12,17 @@ the test equation ``x' = lambda x``, from which
 :mod:`dynsim_ros.numerics.integrators.stability` judges a step size.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:  # the models are a lower layer; imported for the annotations only
+    from dynsim_ros.models.base import Model
+
 
 class IntegratorError(ValueError):
     """An integrator cannot be used as asked (e.g. ``zoh`` on a nonlinear model)."""
@@ -31,30 +42,30 @@ class Integrator:
     input sample at each of them).
     """
 
-    name = ''
+    name: str = ''
     #: Global order of accuracy for smooth problems and exact inputs.
-    order = 0
+    order: int = 0
     #: Times within a frame, as fractions of it, at which inputs are sampled.
-    stage_times = (0.0,)
+    stage_times: tuple[float, ...] = (0.0,)
     #: Whether the method keeps past derivatives between frames.
-    multistep = False
+    multistep: bool = False
     #: Derivative evaluations per frame in steady state (a multistep method's starter aside).
-    evaluations = 1
+    evaluations: int = 1
     #: Whether the method lets the model step itself (``model.cosimulation``).
-    steps_model = False
+    steps_model: bool = False
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.reset()
 
     @property
-    def realtime_compatible(self):
+    def realtime_compatible(self) -> bool:
         """Whether every stage's input is sampled before the frame's result is due."""
         return all(c < 1.0 for c in self.stage_times)
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget all history (multistep methods restart with their starter)."""
 
-    def check(self, model):
+    def check(self, model: Model) -> None:
         """
         Raise :class:`IntegratorError` when this method cannot integrate ``model``.
 
@@ -71,7 +82,8 @@ class Integrator:
                 f"integrator '{self.name}' steps Co-Simulation FMUs only; plant "
                 f"'{model.name}' is integrated by the host: choose another integrator")
 
-    def step(self, model, t, x, h, u_at):
+    def step(self, model: Model, t: float, x: NDArray[np.float64], h: float,
+             u_at: Callable[[float], NDArray[np.float64]]) -> NDArray[np.float64]:
         """
         Advance ``x`` from ``t`` to ``t + h``.
 
@@ -96,7 +108,7 @@ class Integrator:
         """
         raise NotImplementedError
 
-    def characteristic_polynomial(self, z):
+    def characteristic_polynomial(self, z: ArrayLike) -> NDArray[np.complex128]:
         """
         Return the characteristic polynomial of the method on ``x' = lambda x``.
 
