@@ -18,7 +18,7 @@ import time
 
 from dynsim_ros.nodes import stop as stop_signals
 from dynsim_ros.params.paramfile import ParamFileError, read_blocks, read_yaml
-from dynsim_ros.params.spec import ParameterError
+from dynsim_ros.params.spec import as_list, ParameterError
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 import rclpy
@@ -67,11 +67,6 @@ def descriptor(spec):
     return desc
 
 
-def _to_ros(value):
-    """Return a validated value in a form rclpy accepts (lists, not tuples)."""
-    return list(value) if isinstance(value, tuple) else value
-
-
 class ParameterBinding:
     """
     Bind :class:`Param` specs to a node's ROS parameters.
@@ -109,7 +104,7 @@ class ParameterBinding:
         node.add_post_set_parameters_callback(self._applied)
         for spec in specs:
             try:
-                param = node.declare_parameter(spec.name, _to_ros(spec.default), descriptor(spec))
+                param = node.declare_parameter(spec.name, as_list(spec.default), descriptor(spec))
             except InvalidParameterValueException:
                 # rclpy checks a descriptor's range before any callback runs.
                 raise StartupError(self._rejection or str(ParameterError(
@@ -252,7 +247,7 @@ def apply_bare_key_files(node, cli_args=None, use_global=True):
     for name, value in values.items():
         if name not in overrides:
             try:
-                overrides[name] = Parameter(name, value=_to_ros(value))
+                overrides[name] = Parameter(name, value=as_list(value))
             except TypeError:
                 raise StartupError(str(ParameterError(
                     name, value, 'a number, string, boolean or list of them'))) from None

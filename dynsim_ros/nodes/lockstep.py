@@ -20,7 +20,7 @@ from collections import deque
 
 from dynsim_ros.nodes.common import StartupError
 from dynsim_ros.params.spec import ParameterError
-from dynsim_ros.runtime.clock import CountedInput, NS, parse_streams, TickQueue
+from dynsim_ros.runtime.clock import CountedInput, NS, parse_streams, stamp_ns, TickQueue
 from dynsim_ros.runtime.topics import CLOCK, delivered
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.duration import Duration
@@ -175,7 +175,7 @@ def subscription(node, msg_type, topic, callback, qos, lockstep):
 
 def clock_ns(msg):
     """Return a ``rosgraph_msgs/Clock`` message's time [ns]."""
-    return msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+    return stamp_ns(msg.clock)
 
 
 def _streams(values, name):

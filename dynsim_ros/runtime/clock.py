@@ -41,6 +41,11 @@ def to_ns(seconds):
     return int(round(float(seconds) * NS))
 
 
+def stamp_ns(stamp):
+    """Return a ``builtin_interfaces/Time`` (anything with ``sec``, ``nanosec``) in ns."""
+    return stamp.sec * NS + stamp.nanosec
+
+
 @dataclass(frozen=True)
 class Stream:
     """

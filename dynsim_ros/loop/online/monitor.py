@@ -17,6 +17,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from dynsim_ros.nodes.common import shutdown
 from dynsim_ros.nodes.lockstep import DurableSubscription, take_over_time_source
+from dynsim_ros.runtime.clock import stamp_ns
 from dynsim_ros.runtime.diagnostics import CONTROLLER, PLANT, SENSOR, SIGNAL, status_name
 from dynsim_ros.runtime.topics import CLOCK, COMMAND, DIAGNOSTICS, MEASUREMENT, SETPOINT, STATE
 import rclpy
@@ -95,7 +96,7 @@ class LoopRecords:
                 self._state_index = -1
             else:
                 self._state_index = names.index(self.scenario.controlled_output)
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp = stamp_ns(msg.header.stamp)
         value = (float(msg.position[self._state_index]) if self._state_index >= 0
                  else math.nan)
         self.records['state'].append(((stamp - self.origin) * 1e-9, value, self._arrival(info)))
