@@ -25,8 +25,12 @@ node (:mod:`dynsim_ros.nodes.plant_node`) and ``loop --offline``
 (:mod:`dynsim_ros.loop.offline`) drive the same core, so they cannot drift.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 import time
+from typing import Any, Protocol, TYPE_CHECKING, TypeAlias
 
 from dynsim_ros.faults.actuator import ActuatorFaults
 from dynsim_ros.params.spec import ParameterError
@@ -40,17 +44,27 @@ from dynsim_ros.runtime.timing_stats import TimingStats
 from dynsim_ros.settings.clock import LOCKSTEP_PARAMETERS
 from dynsim_ros.settings.plant_setup import setup_plant, UNSTABLE_NOTE
 import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:  # imported for the annotations only
+    from dynsim_ros.models.base import Model
+    from dynsim_ros.runtime.timing_stats import Window
+    from dynsim_ros.settings.plant_setup import PlantSetup
+
+#: A model's ``(state, input, output)`` names.
+Names: TypeAlias = tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]
 
 #: The lockstep parameters (settings/clock.py), which the plant setup does not take.
 LOCKSTEP_NAMES = frozenset(p.name for p in LOCKSTEP_PARAMETERS)
 
 
-def model_names(model):
+def model_names(model: Model) -> Names:
     """Return the model's ``(state, input, output)`` names."""
     return tuple(model.state_names), tuple(model.input_names), tuple(model.output_names)
 
 
-def plant_setup(plant, values, names=None):
+def plant_setup(plant: str, values: Mapping[str, Any],
+                names: Sequence[Sequence[str]] | None = None) -> PlantSetup:
     """
     Return the :class:`~dynsim_ros.settings.plant_setup.PlantSetup` of node ``values``.
 
@@ -88,35 +102,35 @@ class PlantMode:
     while :attr:`runs`.
     """
 
-    def __init__(self):
-        self._run = WAITING
+    def __init__(self) -> None:
+        self._run: str = WAITING
         self.paused = False
-        self.fault = None
+        self.fault: str | None = None
         self._ever_started = False
 
     @property
-    def state(self):
+    def state(self) -> str:
         """Return the mode as reported."""
         if self._run in (FAULT, FINISHED) or not self.paused:
             return self._run
         return PAUSED
 
     @property
-    def waiting(self):
+    def waiting(self) -> bool:
         """Whether the plant waits for its (first or post-reset) start."""
         return self._run == WAITING
 
     @property
-    def runs(self):
+    def runs(self) -> bool:
         """Whether wake-ups run frames: waiting or running, and not paused."""
         return self._run in (WAITING, RUNNING) and not self.paused
 
     @property
-    def failed(self):
+    def failed(self) -> bool:
         """Whether the plant is in its fault state."""
         return self._run == FAULT
 
-    def start(self):
+    def start(self) -> bool:
         """Go from waiting to running; return whether this is the first start ever."""
         first = not self._ever_started
         self._ever_started = True
@@ -124,24 +138,24 @@ class PlantMode:
             self._run = RUNNING
         return first
 
-    def set_paused(self, paused):
+    def set_paused(self, paused: bool) -> bool:
         """Put a pause in force (or lift it); return whether one was in force before."""
         before, self.paused = self.paused, bool(paused)
         return before
 
-    def finish(self):
+    def finish(self) -> None:
         """Go from running to finished."""
         if self._run == RUNNING:
             self._run = FINISHED
 
-    def fail(self, reason):
+    def fail(self, reason: str) -> bool:
         """Enter the fault state for ``reason``; return False when already in it."""
         if self._run == FAULT:
             return False
         self._run, self.fault = FAULT, reason
         return True
 
-    def reset(self):
+    def reset(self) -> None:
         """Back to waiting, the fault cleared (a pause stays in force)."""
         self._run, self.fault = WAITING, None
 
@@ -170,22 +184,29 @@ class Frame:
 
     index: int
     stamp: int
-    names: tuple
-    position: list
-    velocity: list
-    values: dict
+    names: tuple[str, ...]
+    position: list[float]
+    velocity: list[float]
+    values: dict[str, float]
 
 
-def _quiet(level, text, kind=None):
+class PlantLog(Protocol):
+    """The core's log: ``log(level, text, kind)``, ``kind`` (or None) a repeated warning's."""
+
+    def __call__(self, level: str, text: str, kind: str | None = None, /) -> object:
+        """Log ``text`` at ``level`` (``info``, ``warn``, ``error``)."""
+
+
+def _quiet(level: str, text: str, kind: str | None = None) -> None:
     """Log nothing (the default ``log`` of a core)."""
 
 
-def _format(names, values):
+def _format(names: Iterable[str], values: Iterable[float]) -> str:
     """Return ``name = value`` pairs as text."""
     return ', '.join(f'{k} = {float(v):g}' for k, v in zip(names, values))
 
 
-def _labelled(model, names):
+def _labelled(model: Model, names: Iterable[str]) -> str:
     """Return ``names`` joined by commas, each with its SI unit, e.g. ``level [m]``."""
     return ', '.join(f'{n} [{model.unit(n)}]' if model.unit(n) else n for n in names)
 
@@ -212,10 +233,11 @@ class PlantCore:
 
     """
 
-    def __init__(self, setup, values, log=None):
+    def __init__(self, setup: PlantSetup, values: Mapping[str, Any],
+                 log: PlantLog | None = None) -> None:
         self.plant = setup.plant
         self.values = dict(values)
-        self._log = log or _quiet
+        self._log: PlantLog = log or _quiet
         self.simulation = setup.simulation
         self.names = model_names(setup.model)
         self.state_names, self.input_names, self.output_names = self.names
@@ -230,14 +252,15 @@ class PlantCore:
             values['failsafe_inputs'], round(values['input_timeout'] * 1e9))
         self.actuators = ActuatorFaults(self.input_names)
         self.mode = PlantMode()
-        self.on_rephase = None
-        self._good_u = self.inputs.failsafe   # inputs of the last frame with a finite result
+        self.on_rephase: Callable[[], object] | None = None
+        # The inputs of the last frame with a finite result.
+        self._good_u: NDArray[np.float64] = self.inputs.failsafe
         self._window_running = False
-        self._stale = set()
+        self._stale: set[str] = set()
 
     # ----------------------------------------------------------- configuration
 
-    def announce(self):
+    def announce(self) -> None:
         """Log what runs, and warn about an allowed unstable step."""
         r, e, model = self._report, self._accuracy.root_error, self.simulation.model
         self._log('info', (
@@ -250,11 +273,11 @@ class PlantCore:
         if not r.stable:
             self._log('warn', r.message + UNSTABLE_NOTE)
 
-    def check(self, values):
+    def check(self, values: Mapping[str, Any]) -> None:
         """Raise ValueError for node ``values`` that cannot run (or change the names)."""
         plant_setup(self.plant, values, self.names)
 
-    def change(self, values, changed):
+    def change(self, values: Mapping[str, Any], changed: Mapping[str, Any]) -> None:
         """Apply the accepted change ``changed`` of node ``values`` from the next step on."""
         setup = plant_setup(self.plant, values, self.names)
         self.values = dict(values)
@@ -274,7 +297,7 @@ class PlantCore:
         if setup.warning:
             self._log('warn', setup.warning)
 
-    def configure_faults(self, values, now):
+    def configure_faults(self, values: Mapping[str, Any], now: int) -> None:
         """Put the actuator faults of ``values`` in force at ``now`` [ns]; log each change."""
         t = now * 1e-9
         for fault, before in self.actuators.configure(values, t):
@@ -287,7 +310,7 @@ class PlantCore:
 
     # ------------------------------------------------------------------ inputs
 
-    def offer(self, name, value, at, ordered=True):
+    def offer(self, name: str, value: float, at: int, ordered: bool = True) -> str | None:
         """
         Take a sample of input ``name`` in force from ``at`` [ns] (see InputStream.offer).
 
@@ -305,18 +328,18 @@ class PlantCore:
         return reason
 
     @property
-    def sample_reach(self):
+    def sample_reach(self) -> int:
         """Return how far past a frame's start its inputs are sampled [ns]."""
         return round(max(self.simulation.sample_times(), default=0.0) * self.period)
 
     # ------------------------------------------------------------------ frames
 
     @property
-    def frame(self):
+    def frame(self) -> int:
         """Return the index of the next frame to publish."""
         return self.scheduler.next_frame
 
-    def wake(self, now, sim_time=False):
+    def wake(self, now: int, sim_time: bool = False) -> list[Frame]:
         """
         Run every frame due at ``now`` [ns]; return the frames to publish.
 
@@ -340,7 +363,8 @@ class PlantCore:
                               f'max_catch_up_frames ({sched.max_catch_up}); slipped '
                               f'{due.dropped} frames', 'slip')
         self.stats.record_due(due)
-        frames, end = [], self.simulation.end_frame
+        frames: list[Frame] = []
+        end = self.simulation.end_frame
         for n in due.frames:
             if end is not None and n > end:
                 self._finish()
@@ -353,7 +377,7 @@ class PlantCore:
         self._prune()
         return frames
 
-    def step(self, at, ahead=True):
+    def step(self, at: int, ahead: bool = True) -> list[Frame]:
         """
         Run exactly the next frame, at ``at`` [ns] when it is the first; return it if published.
 
@@ -375,13 +399,13 @@ class PlantCore:
         self._prune()
         return frames
 
-    def clock_restart(self, now):
+    def clock_restart(self, now: int) -> None:
         """Go on from ``now`` [ns], where the clock went back to (lockstep)."""
         self.scheduler.start(now)
         self.inputs.clock_reset(now)
         self.stats.record_due(Due(self.scheduler.next_frame, 0, backward=True))
 
-    def _start(self, now):
+    def _start(self, now: int) -> None:
         """Start running: the next frame is due at ``now`` [ns]."""
         if self.mode.start():
             # Samples taken before the clock started (stamped 0 under a
@@ -390,28 +414,28 @@ class PlantCore:
             self.inputs.start(now)
         self._anchor(now)
 
-    def _anchor(self, now):
+    def _anchor(self, now: int) -> None:
         """Anchor the next frame at ``now`` [ns]; a new monitoring window."""
         self.scheduler.start(now)
         self._rephase()
         self._restart_window()
 
-    def _rephase(self):
+    def _rephase(self) -> None:
         """Tell the owner the frames were re-anchored."""
         if self.on_rephase is not None:
             self.on_rephase()
 
-    def _restart_window(self):
+    def _restart_window(self) -> None:
         """Start a new monitoring window (not one the plant ran for in whole)."""
         self.stats.restart_window()
         self._window_running = False
 
-    def _prune(self):
+    def _prune(self) -> None:
         """Forget the input samples no frame needs any more."""
         if not self.mode.failed:
             self.inputs.prune(self.scheduler.stamp(self.simulation.n))
 
-    def _advance(self):
+    def _advance(self) -> None:
         """Compute the next frame from the samples in force at its sample times."""
         sim = self.simulation
         t0 = self.scheduler.stamp(sim.n)
@@ -430,14 +454,14 @@ class PlantCore:
             return
         self._good_u = self.inputs.sample(t0)
 
-    def _warn_refused(self, refused):
+    def _warn_refused(self, refused: Iterable[tuple[str, float]]) -> None:
         """Warn about samples refused because they made a frame's result not finite."""
         for name, value in refused:
             self._log('warn', f"input '{name}' sample {value!r} makes the frame's result not "
                               f'finite; ignored, the previous sample stays '
                               f'({self.inputs.rejected[name]} rejected so far)', 'input refused')
 
-    def _run_frame(self, n):
+    def _run_frame(self, n: int) -> list[Frame]:
         """Return frame ``n`` as published (computing it first), or nothing."""
         sim = self.simulation
         while not self.mode.failed and sim.n < n:
@@ -463,21 +487,21 @@ class PlantCore:
                       [float(v) for v in dx],
                       {name: float(values[name]) for name in self.value_topics})]
 
-    def _finish(self):
+    def _finish(self) -> None:
         """Stop at the model's stop time: no more frames until reset (mode ``finished``)."""
         self.mode.finish()
         self._log('info', f'reached the stop time of the model, t = '
                           f'{self.simulation.model.stop_time:g} s: the plant stops advancing '
                           '(mode finished; reset starts it again)')
 
-    def _fail(self, reason):
+    def _fail(self, reason: str) -> None:
         """Enter the fault state (logged once)."""
         if self.mode.fail(reason):
             self._log('error', f'fault: {reason}; publishing stopped until reset')
 
     # ---------------------------------------------------------------- services
 
-    def reset(self):
+    def reset(self) -> str:
         """
         Go back to the initial state; return what happened (a message).
 
@@ -494,7 +518,7 @@ class PlantCore:
         self._log('info', message)
         return message
 
-    def set_paused(self, paused, now):
+    def set_paused(self, paused: bool, now: int) -> str:
         """
         Pause (freeze the simulated time) or resume without catch-up at ``now`` [ns].
 
@@ -521,13 +545,13 @@ class PlantCore:
 
     # ------------------------------------------------------------- diagnostics
 
-    def _last_frame(self):
+    def _last_frame(self) -> int:
         """Return the index of the last frame published (run), 0 before the first."""
         last = max(self.scheduler.next_frame - 1, 0)
         end = self.simulation.end_frame
         return last if end is None else min(last, end)
 
-    def _stale_inputs(self, now):
+    def _stale_inputs(self, now: int) -> list[str]:
         """Return one description per stale input at ``now``; log the changes."""
         inputs, failsafe = self.inputs, self.inputs.failsafe
         stale_names = {name for name in self.input_names if inputs.stale(name, now)}
@@ -546,7 +570,7 @@ class PlantCore:
         self._stale = stale_names
         return stale
 
-    def health(self, now):
+    def health(self, now: int) -> tuple[int, str, list[tuple[str, object]]]:
         """
         Return ``(level, message, values)``: the diagnostics at ``now`` [ns].
 
@@ -566,7 +590,8 @@ class PlantCore:
                                 injected)
         return level, message, self._health_values(now, mode, window, notes)
 
-    def _health_values(self, now, mode, window, notes):
+    def _health_values(self, now: int, mode: str, window: Window,
+                       notes: Sequence[str]) -> list[tuple[str, object]]:
         """Return the diagnostics' ``(key, value)`` pairs."""
         stats, inputs, r, k = self.stats, self.inputs, self._report, PlantKeys
         lateness = stats.lateness() or (None, None, None)

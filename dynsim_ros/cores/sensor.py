@@ -11,7 +11,12 @@ The ``sensor`` node and ``loop --offline`` both drive it; times are whole
 nanoseconds on the node clock.
 """
 
-from dynsim_ros.cores.base import Cadence, finite, note_interval, Silent
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from dynsim_ros.cores.base import Cadence, finite, Log, note_interval, Silent, Status
 from dynsim_ros.params.spec import validate_all
 from dynsim_ros.runtime.diagnostics import NOT_AVAILABLE, OK, SENSOR, SensorKeys, WARN
 from dynsim_ros.runtime.event_interval import EventIntervals, status_values
@@ -23,7 +28,7 @@ _MODEL_NAMES = tuple(p.name for p in SensorModel.parameters)
 _NODE_NAMES = tuple(p.name for p in NODE_PARAMETERS)
 
 
-def model_values(values):
+def model_values(values: Mapping[str, Any]) -> dict[str, Any]:
     """Return the sensor model's share of a mapping of parameter values."""
     return {k: v for k, v in values.items() if k in _MODEL_NAMES}
 
@@ -50,7 +55,8 @@ class SensorCore:
 
     """
 
-    def __init__(self, values, log=None, now=0.0):
+    def __init__(self, values: Mapping[str, Any], log: Log | None = None,
+                 now: float = 0.0) -> None:
         # The node's own settings (stale_timeout, trigger), the model's in model.params.
         self.settings = validate_all(NODE_PARAMETERS, {k: v for k, v in values.items()
                                                        if k in _NODE_NAMES})
@@ -58,21 +64,23 @@ class SensorCore:
         self.event = event_triggered(self.settings)
         self.cadence = Cadence(self.model.params['sample_time'])
         self.intervals = EventIntervals(self.cadence.period, SENSOR) if self.event else None
-        self._log = Silent() if log is None else log
-        self.latest = self.last_input_ns = self.fault_since = None
+        self._log: Log = Silent() if log is None else log
+        self.latest: float | None = None
+        self.last_input_ns: int | None = None
+        self.fault_since: float | None = None
         self.received = self.rejected = self.published = 0
         self._rejected_reported = 0
-        self._report = None
+        self._report: tuple[int, int] | None = None
         self.note_fault('none', now)
 
     @staticmethod
-    def check(values):
+    def check(values: Mapping[str, Any]) -> None:
         """Raise ``ValueError`` for a combination of values the sensor model refuses."""
         SensorModel.validate(model_values(values))
 
     # Parameters and faults --------------------------------------------------
 
-    def change(self, changed, now):
+    def change(self, changed: Mapping[str, Any], now: float) -> None:
         """Apply accepted run-time changes at ``now`` [s] (the next sample on)."""
         before = self.model.params['fault']
         self.settings.update({k: v for k, v in changed.items() if k in _NODE_NAMES})
@@ -81,7 +89,7 @@ class SensorCore:
             self.model.update(**values)
         self.note_fault(before, now)
 
-    def note_fault(self, before, now):
+    def note_fault(self, before: str, now: float) -> None:
         """Say a change of the fault from ``before`` once and note when it began."""
         kind = self.model.params['fault']
         if kind == before:
@@ -92,7 +100,7 @@ class SensorCore:
         else:
             self._log.warning(f'sensor fault: {self.fault_description()}')
 
-    def fault_description(self):
+    def fault_description(self) -> str:
         """Return the sensor fault in force, e.g. ``drift 0.01/s since t = 3 s``, or ``none``."""
         p = self.model.params
         kind = p['fault']
@@ -106,7 +114,7 @@ class SensorCore:
 
     # Sampling ---------------------------------------------------------------
 
-    def accept(self, x, t_ns):
+    def accept(self, x: object, t_ns: int) -> bool:
         """Keep the input sample ``x`` that arrived at ``t_ns`` if finite; count it."""
         if not finite(x):
             self.rejected += 1
@@ -116,27 +124,27 @@ class SensorCore:
         self.received += 1
         return True
 
-    def note_interval(self, t_ns):
+    def note_interval(self, t_ns: int) -> None:
         """Event trigger: note an input sample taken at ``t_ns``; say a mismatch once."""
         note_interval(self.intervals, t_ns, self._log)
 
-    def _measure(self, x):
+    def _measure(self, x: float) -> float | None:
         """Return the model's measurement of ``x`` (None: none at this sample); count it."""
         value = self.model.sample(x)
         if value is not None:
             self.published += 1
         return value
 
-    def sample_latest(self):
+    def sample_latest(self) -> float | None:
         """Return the timer tick's measurement of the latest input (None: none to publish)."""
         return None if self.latest is None else self._measure(self.latest)
 
-    def sample_event(self, t_ns):
+    def sample_event(self, t_ns: int) -> float | None:
         """Event trigger: the input accepted at ``t_ns`` is sampled at once."""
         self.note_interval(t_ns)
         return self.sample_latest()
 
-    def sample_at(self, x, t_ns):
+    def sample_at(self, x: float | None, t_ns: int) -> float | None:
         """
         Return the measurement of the input sample ``x`` of the instant ``t_ns``.
 
@@ -152,16 +160,16 @@ class SensorCore:
 
     # Status -----------------------------------------------------------------
 
-    def stale_timeout(self):
+    def stale_timeout(self) -> float:
         """Return the input age [s] beyond which the input is stale."""
         timeout = self.settings['stale_timeout']
         return timeout if timeout > 0.0 else 3.0 * self.cadence.period
 
-    def interval_problem(self):
+    def interval_problem(self) -> str:
         """Return the event trigger's interval mismatch in one line, or ''."""
         return '' if self.intervals is None else self.intervals.message()
 
-    def _rate(self, now_ns):
+    def _rate(self, now_ns: int) -> float | None:
         """Return the publish rate [1/s] since the last status (None the first time)."""
         rate = None
         if self._report is not None:
@@ -171,7 +179,7 @@ class SensorCore:
         self._report = (now_ns, self.published)
         return rate
 
-    def _problems(self, age, stale):
+    def _problems(self, age: float | None, stale: bool) -> list[str]:
         """Return the status problems (fault first), noting the rejections reported."""
         new_rejected = self.rejected - self._rejected_reported
         self._rejected_reported = self.rejected
@@ -188,7 +196,7 @@ class SensorCore:
             problems.append(self.interval_problem())
         return problems
 
-    def status(self, now_ns):
+    def status(self, now_ns: int) -> Status:
         """Return the node's ``(level, message, values)`` at ``now_ns``."""
         rate = self._rate(now_ns)
         age = None if self.last_input_ns is None else \

@@ -8,10 +8,18 @@ published, :meth:`SignalCore.status` the node's status.  The ``signal`` node
 and ``loop --offline`` both drive it.
 """
 
-from dynsim_ros.cores.base import Cadence
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, TYPE_CHECKING
+
+from dynsim_ros.cores.base import Cadence, Status
 from dynsim_ros.params.spec import validate_all
 from dynsim_ros.runtime.diagnostics import OK, SignalKeys
 from dynsim_ros.settings.signal_source import NODE_PARAMETERS, profile_signal
+
+if TYPE_CHECKING:  # imported for the annotations only
+    from dynsim_ros.numerics.signals import Signal
 
 _NAMES = tuple(p.name for p in NODE_PARAMETERS)
 
@@ -33,30 +41,30 @@ class SignalCore:
 
     """
 
-    def __init__(self, values):
+    def __init__(self, values: Mapping[str, Any]) -> None:
         params = validate_all(NODE_PARAMETERS, {k: v for k, v in values.items() if k in _NAMES})
-        self.signal = profile_signal(params['profile'])
+        self.signal: Signal = profile_signal(params['profile'])
         self.cadence = Cadence(params['sample_time'])
-        self.value = None
+        self.value: float | None = None
         self.published = 0
 
     @staticmethod
-    def check(values):
+    def check(values: Mapping[str, Any]) -> None:
         """Raise ``ValueError`` for values the node refuses (a bad ``profile``)."""
         profile_signal(values['profile'])
 
-    def change(self, changed):
+    def change(self, changed: Mapping[str, Any]) -> None:
         """Apply accepted run-time changes (a new ``profile``)."""
         if 'profile' in changed:
             self.signal = profile_signal(changed['profile'])
 
-    def at(self, t):
+    def at(self, t: float) -> float:
         """Return the value published at ``t`` [s since the start], and count it."""
         self.value = float(self.signal(t))
         self.published += 1
         return self.value
 
-    def status(self):
+    def status(self) -> Status:
         """Return the node's ``(level, message, values)`` (always OK: it cannot fail)."""
         k = SignalKeys
         return OK, 'publishing' if self.published else 'starting', {
