@@ -659,10 +659,15 @@ SECTIONS = ('offline', 'cpu', 'rate', 'latency', 'plants', 'hosts', 'clock')
 
 
 def _section_rows(tree, section, quick):
-    """Run one section with checkout ``tree``'s nodes and package; return its rows."""
+    """
+    Run one section with checkout ``tree``'s nodes, package and bench script; return its rows.
+
+    Each checkout measures with its own ``scripts/bench.py`` (the module paths of the
+    package may differ between them); the rows are matched by their measure's name.
+    """
     tree = pathlib.Path(tree).resolve()
     lib = tree / 'install' / 'dynsim_ros' / 'lib' / 'dynsim_ros'
-    cmd = (f'source {tree}/scripts/env.sh >/dev/null && exec python {HERE / "bench.py"} '
+    cmd = (f'source {tree}/scripts/env.sh >/dev/null && exec python {tree / "scripts" / "bench.py"} '
            f'--only {section} --lib {lib}' + (' --quick' if quick else ''))
     out = subprocess.run(['bash', '-c', cmd], capture_output=True, text=True,
                          env=dict(os.environ))

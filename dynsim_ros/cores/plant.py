@@ -481,11 +481,11 @@ class PlantCore:
                        f'(frame {n}): ' + _format(self.output_names, y) + '; '
                        + _format(self.state_names, dx))
             return []
-        values = dict(zip(self.state_names, sim.x))
-        values.update(zip(self.output_names, y))
-        return [Frame(n, stamp, self.state_names, [float(v) for v in sim.x],
-                      [float(v) for v in dx],
-                      {name: float(values[name]) for name in self.value_topics})]
+        position = np.ravel(sim.x).tolist()       # plain floats, as the messages want
+        values = dict(zip(self.state_names, position))
+        values.update(zip(self.output_names, np.ravel(y).tolist()))
+        return [Frame(n, stamp, self.state_names, position, np.ravel(dx).tolist(),
+                      {name: values[name] for name in self.value_topics})]
 
     def _finish(self) -> None:
         """Stop at the model's stop time: no more frames until reset (mode ``finished``)."""

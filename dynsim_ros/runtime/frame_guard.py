@@ -20,7 +20,11 @@ import numpy as np
 
 def all_finite(*arrays) -> bool:
     """Return whether every value of every array is finite (per frame: plain floats, fast)."""
-    return all(all(map(math.isfinite, np.ravel(a).tolist())) for a in arrays)
+    for a in arrays:
+        for value in (a.ravel() if isinstance(a, np.ndarray) else np.ravel(a)).tolist():
+            if not math.isfinite(value):
+                return False
+    return True
 
 
 def _refuse_differing(inputs, until, used, good):
@@ -66,21 +70,25 @@ def advance_guarded(sim, inputs, t0, h_ns, good, actuators=_as_is):
         propagate.
 
     """
-    times = [t0 + round(c * h_ns) for c in sim.sample_times()]
+    times = sim.sample_times()          # before the step: a method's may change with it
     snapshot = sim.snapshot()
+
+    def sampled(c):
+        """Return what the model gets at frame part ``c``."""
+        t = t0 + round(c * h_ns)
+        return actuators(inputs.sample(t), t)
     with np.errstate(all='ignore'):
-        sim.advance(lambda c: actuators(inputs.sample(t0 + round(c * h_ns)),
-                                        t0 + round(c * h_ns)))
+        sim.advance(sampled)
         if all_finite(sim.x):
             return True, []
+        times = [t0 + round(c * h_ns) for c in times]
         refused = []
         for t in times:
             refused += _refuse_differing(inputs, max(times), inputs.sample(t), good)
         if not refused:
             return False, []
         sim.restore(snapshot)
-        sim.advance(lambda c: actuators(inputs.sample(t0 + round(c * h_ns)),
-                                        t0 + round(c * h_ns)))
+        sim.advance(sampled)
         return all_finite(sim.x), refused
 
 
