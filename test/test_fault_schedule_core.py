@@ -275,3 +275,6 @@ def test_evaluate_measures_a_disturbance_fault_against_the_passive_peak():
     # At 5 s the error 0; after 6 s: 0.375 outside at 6 s, back at 7 s.
     assert (effect.max_deviation, effect.recovery_time) == (0.0, 1.0)
     assert effect.requirements_held is True
+    # Without the passive peak the band is unknown: nothing counts as outside it.
+    (unknown,) = evaluate(scenario, trace).faults
+    assert (unknown.max_deviation, unknown.recovery_time) == (0.0, 0.0)
