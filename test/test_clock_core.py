@@ -181,7 +181,7 @@ def test_every_scenario_gives_the_clock_its_plant_agreeing_with_the_participants
     for clock, controller in (('paced', 'builtin'), ('lockstep', 'builtin'),
                               ('lockstep', 'external')):
         params = clocked.plan(scenario, clock=clock, controller=controller).clock_params
-        plant = next(launch for launch in scenario.nodes() if launch.role == 'plant')
+        plant = next(node for node in scenario.nodes() if node.role == 'plant')
         assert params['plants'] == (f'{scenario.fqn(plant.name)}:{scenario.plant}',)
         assert params['scenario'] == name
         if clock == 'lockstep':
