@@ -10,7 +10,7 @@ import math
 
 from dynsim_ros.control import controller_class, LeadLag, PID, TransferFunction
 from dynsim_ros.control.transfer_function import discretize
-from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.params.spec import ParameterError
 import pytest
 
 

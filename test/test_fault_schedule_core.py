@@ -1,5 +1,5 @@
 """
-A scenario's fault schedule (dynsim_ros.loop.fault_schedule), without ROS.
+A scenario's fault schedule (dynsim_ros.loop.scenario.fault_schedule), without ROS.
 
 Every expected value and message is written out by hand from the module's
 docstrings and doc/loop.md: the keys ``faults.<label>.<key>``, the errors
@@ -10,11 +10,11 @@ hand-made trace whose times and values are exact binary fractions.
 import dataclasses
 import math
 
-from dynsim_ros.loop.evaluation import evaluate
-from dynsim_ros.loop.fault_schedule import effects, parse, ScheduledFault
+from dynsim_ros.loop.judging.evaluation import evaluate
+from dynsim_ros.loop.judging.traces import Series, Trace
 from dynsim_ros.loop.scenario import load_scenario
-from dynsim_ros.loop.traces import Series, Trace
-from dynsim_ros.settings.params import ParameterError
+from dynsim_ros.loop.scenario.fault_schedule import effects, parse, ScheduledFault
+from dynsim_ros.params.spec import ParameterError
 import pytest
 
 INPUTS = ('valve', 'pump')

@@ -1,14 +1,14 @@
 """
-An online run's health and latencies (dynsim_ros.loop.health) from hand-made records.
+An online run's health and latencies (dynsim_ros.loop.judging.health) from hand-made records.
 
 ROS-free.  The times are exact binary fractions (eighths of a second, and
 steps of 1/64 s for the frames), so every expected value below is written
 out by hand from the definitions in doc/loop.md and the module's docstrings.
 """
 
-from dynsim_ros.loop.health import (
+from dynsim_ros.loop.judging.health import (
     assess, Health, input_fed, interval_mismatch, latencies, stale_measurement)
-from dynsim_ros.loop.traces import Series, Trace
+from dynsim_ros.loop.judging.traces import Series, Trace
 import numpy as np
 
 

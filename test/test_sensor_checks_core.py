@@ -9,8 +9,8 @@ the messages are the ParameterError's text written out.
 
 import math
 
+from dynsim_ros.params.spec import ParameterError
 from dynsim_ros.sensors.sensor_model import SensorLag, SensorModel
-from dynsim_ros.settings.params import ParameterError
 import numpy as np
 import pytest
 

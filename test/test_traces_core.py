@@ -1,11 +1,11 @@
 """
-The trace of a run (dynsim_ros.loop.traces), without ROS: series and the step's time.
+The trace of a run (dynsim_ros.loop.judging.traces), without ROS: series and the step's time.
 
 The expected values are read off the hand-made samples.
 """
 
+from dynsim_ros.loop.judging.traces import Series, Trace
 from dynsim_ros.loop.scenario import Step
-from dynsim_ros.loop.traces import Series, Trace
 import numpy as np
 
 EMPTY = Series.of([])
