@@ -62,7 +62,10 @@ def lockstep(duration, external=False):
 #: What a child process of ``--compare`` runs: one lockstep loop, printed as JSON.
 _CHILD = """
 import json, pathlib, sys
-from dynsim_ros.loop.online import runner as online
+try:
+    from dynsim_ros.loop.online import runner as online
+except ImportError:     # a checkout from before loop/ was split into subpackages
+    from dynsim_ros.loop import online
 from dynsim_ros.loop.scenario import load_scenario
 duration, external, pid = float(sys.argv[1]), sys.argv[2] == '1', sys.argv[3]
 extra = {'controller_command': f'{sys.executable} {pid}'} if external else {}
