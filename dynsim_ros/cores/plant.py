@@ -34,6 +34,7 @@ from typing import Any, Protocol, TYPE_CHECKING, TypeAlias
 
 from dynsim_ros.faults.actuator import ActuatorFaults
 from dynsim_ros.params.spec import ParameterError
+from dynsim_ros.runtime.clock import to_ns
 from dynsim_ros.runtime.diagnostics import input_key, NOT_AVAILABLE, PlantKeys
 from dynsim_ros.runtime.frame_guard import advance_guarded, all_finite, outputs_guarded
 from dynsim_ros.runtime.input_stream import InputStream
@@ -243,13 +244,13 @@ class PlantCore:
         self.state_names, self.input_names, self.output_names = self.names
         self.value_topics = tuple(dict.fromkeys(self.state_names + self.output_names))
         self.step_size = setup.step_size
-        self.period = round(self.step_size * 1e9)
+        self.period = to_ns(self.step_size)
         self._report, self._accuracy = setup.report, setup.accuracy
         self.scheduler = FrameScheduler(self.period, values['max_catch_up_frames'])
         self.stats = TimingStats(self.step_size)
         self.inputs = InputStream(
             self.input_names, [setup.model.input_range(n) for n in self.input_names],
-            values['failsafe_inputs'], round(values['input_timeout'] * 1e9))
+            values['failsafe_inputs'], to_ns(values['input_timeout']))
         self.actuators = ActuatorFaults(self.input_names)
         self.mode = PlantMode()
         self.on_rephase: Callable[[], object] | None = None
@@ -290,7 +291,7 @@ class PlantCore:
             self.inputs.ranges = tuple(setup.model.input_range(n) for n in self.input_names)
         self._report, self._accuracy = setup.report, setup.accuracy
         self.scheduler.max_catch_up = values['max_catch_up_frames']
-        self.inputs.timeout = round(values['input_timeout'] * 1e9)
+        self.inputs.timeout = to_ns(values['input_timeout'])
         self.inputs.failsafe = values['failsafe_inputs']
         self._log('info', 'parameters changed: ' + ', '.join(
             f'{k} = {list(v) if isinstance(v, tuple) else v!r}' for k, v in changed.items()))

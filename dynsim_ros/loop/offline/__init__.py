@@ -79,6 +79,13 @@ import numpy as np
 
 #: Transport models of the offline loop.
 TRANSPORTS = ('sample', 'none')
+#: A time within this many periods of a whole number of periods is at it.
+PERIOD_TOLERANCE = 1e-9
+
+
+def _first_frame(t, period):
+    """Return the index of the first instant ``k * period`` at or after ``t`` [s]."""
+    return int(math.ceil(t / period - PERIOD_TOLERANCE))
 
 
 def plant_setup(scenario):
@@ -195,7 +202,7 @@ def _events(scenario, t_step, h):
         if fault.end is not None:
             times.append((fault.end, fault.cleared))
         for after, params in times:
-            n = int(math.ceil((t_step + after) / h - 1e-9))
+            n = _first_frame(t_step + after, h)
             events.setdefault(n, []).append((fault.node, params))
     return events
 
@@ -222,7 +229,7 @@ class _Nodes:
     def step_time(self, step):
         """Return when the step happens: the first controller (signal) tick at or after it."""
         k = (self.controller if self.signal is None else self.signal).cadence.frames(self.h)
-        return math.ceil(step.time / (k * self.h) - 1e-9) * k * self.h
+        return _first_frame(step.time, k * self.h) * k * self.h
 
     def disturbance(self, n, t):
         """Return the signal published at frame ``n`` (time ``t``), or None."""
@@ -329,7 +336,7 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
     nodes = _Nodes(scenario, delayed, controller_on)
     h = scenario.step_size
     t_step = nodes.step_time(scenario.step)
-    frames = int(math.ceil((t_step + duration) / h - 1e-9)) + 1
+    frames = _first_frame(t_step + duration, h) + 1
     events = _events(scenario, t_step, h)
     # A sample made at frame n's start is in force from then (none), or just after (sample).
     lag = 1 if delayed else 0
