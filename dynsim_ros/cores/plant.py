@@ -378,6 +378,18 @@ class PlantCore:
         self._prune()
         return frames
 
+    def advance_to(self, n: int) -> None:
+        """
+        Compute the frames up to frame ``n`` without publishing any (a started plant).
+
+        Offline, before a change that takes effect at frame ``n`` (a scheduled
+        actuator fault): the step into frame ``n`` is made with what was in
+        force before it, as the node makes it ahead.
+        """
+        sim = self.simulation
+        while not self.mode.failed and not self.mode.waiting and sim.n < n:
+            self._advance()
+
     def step(self, at: int, ahead: bool = True) -> list[Frame]:
         """
         Run exactly the next frame, at ``at`` [ns] when it is the first; return it if published.

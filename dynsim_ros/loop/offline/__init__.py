@@ -347,6 +347,7 @@ def run(scenario, transport='sample', duration=None, controller_on=True):
             t, t_ns = n * h, n * plant.period
             for node, params in events.get(n, ()):
                 if node == PLANT:
+                    plant.advance_to(n)     # the step into frame n: before the fault
                     fault_values.update(params)
                     plant.configure_faults(fault_values, t_ns)
                 else:
