@@ -236,8 +236,14 @@ def test_user_launch_file_with_a_list_parameter_starts_the_plant(tmp_path):
             assert launch.poll() is None, (tmp_path / 'launch.log').read_text()
             assert time.monotonic() < deadline, (tmp_path / 'launch.log').read_text()
             time.sleep(0.2)
-        got = subprocess.run(['ros2', 'param', 'get', '/tank', 'failsafe_inputs'],
-                             capture_output=True, text=True, timeout=60)
+        # The CLI finds the node once discovery has reached it, which may be after its
+        # start-up line: ask again while it says "Node not found" (not our answer).
+        while True:
+            got = subprocess.run(['ros2', 'param', 'get', '/tank', 'failsafe_inputs'],
+                                 capture_output=True, text=True, timeout=60)
+            if 'Node not found' not in got.stderr or time.monotonic() > deadline:
+                break
+            time.sleep(0.5)
         assert got.returncode == 0 and '0.0002' in got.stdout, got.stdout + got.stderr
     finally:
         launch.send_signal(signal.SIGINT)
