@@ -11,8 +11,8 @@ registered plant) are the console scripts.  Manual: ``doc/plant.md``.
 from dynsim_ros.cores.plant import LOCKSTEP_NAMES, plant_setup, PlantCore
 from dynsim_ros.models import model_class, MODELS
 from dynsim_ros.nodes.common import (
-    apply_bare_key_files, ParameterBinding, refuse_unknown_overrides, run_node, StartupError,
-    throttled_log)
+    apply_bare_key_files, given_parameters, ParameterBinding, refuse_unknown_overrides, run_node,
+    StartupError, throttled_log)
 from dynsim_ros.nodes.diagnostics import StatusPublisher
 from dynsim_ros.nodes.lockstep import Follower, lockstep_inputs, publisher, subscription
 from dynsim_ros.nodes.on_demand import publish_value
@@ -91,7 +91,7 @@ class PlantNode(Node):
         """Declare the parameters, build the core from them; return the values."""
         # The values given decide the parameters of some plants (an fmu's
         # come from the file its fmu_path names).
-        given = {name: param.value for name, param in self._parameter_overrides.items()
+        given = {name: value for name, value in given_parameters(self).items()
                  if name not in LOCKSTEP_NAMES}
         self._params = ParameterBinding(
             self, all_parameters(plant, given) + LOCKSTEP_PARAMETERS,
