@@ -1,6 +1,7 @@
 """The ``clock`` executable over real DDS, and a plant under it (paced, paused, stepped)."""
 
 import signal
+import statistics
 import subprocess
 import time
 
@@ -127,11 +128,21 @@ def observer():
     obs.close()
 
 
-def _rate(ticks, since):
-    """Return simulated s per wall s over the ticks published after ``since`` [s, system]."""
+def _rate(ticks, since, chunk=0.25):
+    """Return simulated s per wall s over the ticks published after ``since`` [s, system].
+
+    The median over ``chunk`` s pieces of the window: a stall the clock catches up after
+    (a loaded machine at start-up) moves one piece, not the figure.
+    """
     window = [(w, t) for w, t in ticks if w >= since]
-    (w0, t0), (w1, t1) = window[0], window[-1]
-    return (t1 - t0) * 1e-9 / (w1 - w0)
+    rates, first = [], 0
+    for i, (w, _) in enumerate(window):
+        if w - window[first][0] >= chunk:
+            (w0, t0), (w1, t1) = window[first], window[i]
+            rates.append((t1 - t0) * 1e-9 / (w1 - w0))
+            first = i
+    assert len(rates) >= 3, f'{len(window)} ticks in the window: too few to measure a rate'
+    return statistics.median(rates)
 
 
 def test_paced_ticks_every_step_and_rate_changes_without_a_jump(observer):
