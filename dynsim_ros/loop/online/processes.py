@@ -6,6 +6,7 @@ import shlex
 import shutil
 import signal
 import subprocess
+import time
 
 #: Longest wait for a node to exit after SIGINT [s].
 STOP_TIMEOUT = 10.0
@@ -154,6 +155,7 @@ class NodeProcess:
             self.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log,
                                          stderr=subprocess.STDOUT, env=env)
         self.exit_code = None
+        self.interrupted = False
 
     def sharing(self, launch):
         """Return a view of this process as the process of another node it hosts."""
@@ -190,16 +192,39 @@ class NodeProcess:
                 return line
         return lines[-1] if lines else '(no output)'
 
+    def interrupt(self):
+        """Send SIGINT once, if the process still runs (a stop request; see :meth:`stop`)."""
+        if self.proc.poll() is None and not self.interrupted:
+            self.proc.send_signal(signal.SIGINT)
+            self.interrupted = True
+
     def stop(self, timeout=STOP_TIMEOUT):
         """Send SIGINT, wait for the exit and return the status (None when killed)."""
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-                self.exit_code = None
-                return None
+        self.interrupt()
+        try:
+            self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+            self.exit_code = None
+            return None
         self.exit_code = self.proc.returncode
         return self.exit_code
+
+
+def stop_all(processes, timeout=STOP_TIMEOUT):
+    """
+    Stop node processes together; return their exit statuses by node name.
+
+    Every process gets SIGINT at once (last started first), then all share
+    one ``timeout`` [s]: one slow exit does not add to the others', and a
+    process still running at the end is killed (status None).
+    """
+    interrupted = set()
+    for proc in reversed(processes):
+        if id(proc.proc) not in interrupted:    # nodes sharing a process: one signal
+            proc.interrupt()
+            interrupted.add(id(proc.proc))
+    deadline = time.monotonic() + timeout
+    return {proc.name: proc.stop(max(0.0, deadline - time.monotonic()))
+            for proc in reversed(processes)}

@@ -29,7 +29,7 @@ from dynsim_ros.loop.online.external import (
 from dynsim_ros.loop.online.monitor import lacking, MonitorThread
 from dynsim_ros.loop.online.processes import (
     command_line, executable, HOST, hosted_command_line, lockstep_environment, NodeProcess,
-    OnlineError)
+    OnlineError, stop_all)
 from dynsim_ros.loop.scenario import clocked, NodeLaunch
 from dynsim_ros.nodes.service_calls import call
 from dynsim_ros.params.spec import as_list
@@ -316,9 +316,7 @@ class _Run:
             self.pause_clock()
         except Exception as err:  # noqa: B902 - the nodes are stopped whatever happens
             self.log(f'could not pause the clock before stopping: {err}')
-        codes = {}
-        for proc in reversed(self.processes):
-            codes[proc.name] = proc.stop()
+        codes = stop_all(self.processes)
         try:
             self.spinner.shutdown()
         finally:

@@ -1,0 +1,48 @@
+"""Stopping a run's node processes (loop.online.processes): together, within one timeout."""
+
+import sys
+import time
+import types
+
+from dynsim_ros.loop.online.processes import NodeProcess, stop_all
+
+#: A process that takes ``delay`` s to exit after SIGINT (as a node finishing a callback).
+SLOW_EXIT = '''
+import signal, sys, time
+delay = float(sys.argv[1])
+signal.signal(signal.SIGINT, lambda *_: (time.sleep(delay), sys.exit(0)))
+print('ready', flush=True)
+while True:
+    time.sleep(0.05)
+'''
+
+
+def _started(tmp_path, delays):
+    procs = [NodeProcess(types.SimpleNamespace(name=f'node{i}'),
+                         [sys.executable, '-c', SLOW_EXIT, str(delay)], tmp_path)
+             for i, delay in enumerate(delays)]
+    deadline = time.monotonic() + 30
+    while not all('ready' in p.output_tail() for p in procs):
+        assert time.monotonic() < deadline, 'the test processes did not start'
+        time.sleep(0.05)
+    return procs
+
+
+def test_processes_are_stopped_together_not_one_after_another(tmp_path):
+    procs = _started(tmp_path, [3.0, 3.0, 3.0])
+    began = time.monotonic()
+    codes = stop_all(procs, timeout=20.0)
+    took = time.monotonic() - began
+    assert codes == {'node0': 0, 'node1': 0, 'node2': 0}
+    assert took < 8.0, f'{took:.1f} s: the exits were waited for one after another (9 s)'
+
+
+def test_one_timeout_is_shared_and_a_process_still_running_is_killed(tmp_path):
+    procs = _started(tmp_path, [0.0, 60.0, 60.0, 60.0])
+    began = time.monotonic()
+    codes = stop_all(procs, timeout=3.0)
+    took = time.monotonic() - began
+    assert codes == {'node0': 0, 'node1': None, 'node2': None, 'node3': None}
+    assert all(p.exited() is not None for p in procs)
+    assert took < 6.0, f'{took:.1f} s: the timeout was not shared (3 s each: 9 s)'
+
