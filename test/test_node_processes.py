@@ -46,3 +46,28 @@ def test_one_timeout_is_shared_and_a_process_still_running_is_killed(tmp_path):
     assert all(p.exited() is not None for p in procs)
     assert took < 6.0, f'{took:.1f} s: the timeout was not shared (3 s each: 9 s)'
 
+
+
+#: A process that never stops: our stop handlers note the request, nothing ends the loop.
+STUCK = '''
+import time
+from dynsim_ros.nodes import stop
+stop.install()
+print('ready', flush=True)
+def stuck_in_teardown():
+    while True:
+        time.sleep(0.05)
+stuck_in_teardown()
+'''
+
+
+def test_a_process_that_does_not_stop_prints_its_stack_before_the_kill(tmp_path):
+    proc = NodeProcess(types.SimpleNamespace(name='stuck'), [sys.executable, '-c', STUCK],
+                       tmp_path)
+    deadline = time.monotonic() + 30
+    while 'ready' not in proc.output_tail():
+        assert time.monotonic() < deadline, 'the test process did not start'
+        time.sleep(0.05)
+    assert stop_all([proc], timeout=1.0) == {'stuck': None}
+    log = proc.output_tail(lines=50)
+    assert 'most recent call first' in log and 'stuck_in_teardown' in log, log

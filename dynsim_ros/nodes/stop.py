@@ -13,10 +13,15 @@ are imported.
 """
 
 import contextlib
+import faulthandler
 import signal
 
 #: The signals that stop a node cleanly (exit status 0).
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+#: The signal that makes our executables print every thread's Python stack to stderr
+#: and go on (a process that does not stop can be asked where it is before a kill).
+STACK_SIGNAL = signal.SIGUSR1
 
 
 class StopSignals:
@@ -69,6 +74,7 @@ def install() -> StopSignals:
     global _process
     if _process is None:
         _process = StopSignals()
+        faulthandler.register(STACK_SIGNAL, all_threads=True)
     return _process
 
 

@@ -75,7 +75,8 @@ def judge(scenario, records, t_step, codes, logdir=None, plan=None, wall=None):
         if status != 0:
             health.problems.append(
                 f'node {name} exited with status {status} after SIGINT (expected 0)'
-                if status is not None else f'node {name} did not exit after SIGINT (killed)')
+                if status is not None else f'node {name} did not exit after SIGINT (killed; '
+                'where it was is at the end of its log)')
     if not health.healthy and logdir:
         health.problems.append(f'node logs: {logdir}')
     return trace, health

@@ -8,8 +8,13 @@ import signal
 import subprocess
 import time
 
+from dynsim_ros.nodes.stop import STACK_SIGNAL
+
 #: Longest wait for a node to exit after SIGINT [s].
 STOP_TIMEOUT = 10.0
+
+#: How long a node that did not exit gets to print its stacks before the kill [s].
+STACK_WAIT = 1.0
 
 #: The Fast DDS profile of lockstep runs, in the package's share directory: reliable
 #: readers answer a heartbeat, writers an acknack, at once (Fast DDS waits 5 ms each).
@@ -204,6 +209,12 @@ class NodeProcess:
         try:
             self.proc.wait(timeout)
         except subprocess.TimeoutExpired:
+            # Where it is stuck, into its log (our executables print their stacks on it).
+            self.proc.send_signal(STACK_SIGNAL)
+            try:
+                self.proc.wait(STACK_WAIT)
+            except subprocess.TimeoutExpired:
+                pass
             self.proc.kill()
             self.proc.wait()
             self.exit_code = None
