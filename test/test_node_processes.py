@@ -7,14 +7,14 @@ import types
 from dynsim_ros.loop.online.processes import NodeProcess, stop_all
 
 #: A process that takes ``delay`` s to exit after SIGINT (as a node finishing a callback).
-SLOW_EXIT = '''
+SLOW_EXIT = """
 import signal, sys, time
 delay = float(sys.argv[1])
 signal.signal(signal.SIGINT, lambda *_: (time.sleep(delay), sys.exit(0)))
 print('ready', flush=True)
 while True:
     time.sleep(0.05)
-'''
+"""
 
 
 def _started(tmp_path, delays):
@@ -47,9 +47,8 @@ def test_one_timeout_is_shared_and_a_process_still_running_is_killed(tmp_path):
     assert took < 6.0, f'{took:.1f} s: the timeout was not shared (3 s each: 9 s)'
 
 
-
 #: A process that never stops: our stop handlers note the request, nothing ends the loop.
-STUCK = '''
+STUCK = """
 import time
 from dynsim_ros.nodes import stop
 stop.install()
@@ -58,7 +57,7 @@ def stuck_in_teardown():
     while True:
         time.sleep(0.05)
 stuck_in_teardown()
-'''
+"""
 
 
 def test_a_process_that_does_not_stop_prints_its_stack_before_the_kill(tmp_path):
