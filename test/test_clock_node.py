@@ -129,7 +129,8 @@ def observer():
 
 
 def _rate(ticks, since, chunk=0.25):
-    """Return simulated s per wall s over the ticks published after ``since`` [s, system].
+    """
+    Return simulated s per wall s over the ticks published after ``since`` [s, system].
 
     The median over ``chunk`` s pieces of the window: a stall the clock catches up after
     (a loaded machine at start-up) moves one piece, not the figure.

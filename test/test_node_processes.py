@@ -1,10 +1,13 @@
 """Stopping a run's node processes (loop.online.processes): together, within one timeout."""
 
+import pathlib
+import signal
+import subprocess
 import sys
 import time
 import types
 
-from dynsim_ros.loop.online.processes import NodeProcess, stop_all
+from dynsim_ros.loop.online.processes import descendants, kill_tree, NodeProcess, stop_all
 
 #: A process that takes ``delay`` s to exit after SIGINT (as a node finishing a callback).
 SLOW_EXIT = """
@@ -70,3 +73,38 @@ def test_a_process_that_does_not_stop_prints_its_stack_before_the_kill(tmp_path)
     assert stop_all([proc], timeout=1.0) == {'stuck': None}
     log = proc.output_tail(lines=50)
     assert 'most recent call first' in log and 'stuck_in_teardown' in log, log
+
+
+#: A process that starts a child (as ros2 launch or loop starts nodes) and prints its pid.
+PARENT = """
+import subprocess, sys, time
+child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(600)'])
+print(child.pid, flush=True)
+time.sleep(600)
+"""
+
+
+def test_kill_tree_kills_the_processes_a_killed_parent_started(tmp_path):
+    with open(tmp_path / 'parent.log', 'w+') as log:
+        parent = subprocess.Popen([sys.executable, '-c', PARENT], stdout=log)
+        deadline = time.monotonic() + 30
+        while not (tmp_path / 'parent.log').read_text().strip():
+            assert time.monotonic() < deadline, 'the test process did not start its child'
+            time.sleep(0.05)
+    child = int((tmp_path / 'parent.log').read_text())
+    assert child in descendants(parent.pid)
+    kill_tree(parent)
+    assert parent.returncode == -signal.SIGKILL
+    deadline = time.monotonic() + 10
+    while _alive(child):
+        assert time.monotonic() < deadline, f'the child {child} outlived its killed parent'
+        time.sleep(0.05)
+
+
+def _alive(pid):
+    """Return whether process ``pid`` runs (a zombie does not count)."""
+    try:
+        state = pathlib.Path(f'/proc/{pid}/stat').read_text().rpartition(')')[2].split()[0]
+    except OSError:
+        return False
+    return state != 'Z'

@@ -20,6 +20,7 @@ import sys
 import time
 
 from conftest import installed
+from dynsim_ros.loop.online.processes import kill_tree
 from dynsim_ros.params.paramfile import load_parameters, ParamFileError, read_blocks
 import pytest
 
@@ -214,8 +215,7 @@ def test_files_rcl_refuses_keep_our_one_line_error(tmp_path):
             assert word in line, (name, line)
     finally:
         for proc in (p for pair in cases for p in pair if p.poll() is None):
-            proc.kill()
-            proc.wait()
+            kill_tree(proc)
     with pytest.raises(ParamFileError, match='not valid YAML'):
         read_blocks(str(tmp_path / 'not_yaml.yaml'))
 
@@ -250,8 +250,8 @@ def test_user_launch_file_with_a_list_parameter_starts_the_plant(tmp_path):
         try:
             code = launch.wait(30.0)
         except subprocess.TimeoutExpired:
-            launch.kill()
-            code = launch.wait()
+            kill_tree(launch)               # launch and the nodes it started
+            code = launch.returncode
         log.close()
     text = (tmp_path / 'launch.log').read_text()
     assert 'Traceback' not in text and '[ERROR]' not in text, text

@@ -10,6 +10,7 @@ import subprocess
 import time
 
 from conftest import installed
+from dynsim_ros.loop.online.processes import kill_tree
 import pytest
 import yaml
 
@@ -51,7 +52,7 @@ def test_sigterm_to_loop_record_leaves_a_complete_bag(tmp_path):
         out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
-            proc.kill()
+            kill_tree(proc)                 # loop and the nodes it started
     assert proc.returncode == 130, out + err
     assert 'Traceback' not in err, err
     info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']

@@ -39,6 +39,7 @@ import time
 from builtin_interfaces.msg import Time
 from conftest import LOADED_CATCH_UP, REPO, spare_domains
 from dynsim_ros.loop.online.launching import launch_nodes, paused_launch
+from dynsim_ros.loop.online.processes import kill_tree
 from dynsim_ros.loop.scenario import load_scenario
 import pytest
 from rcl_interfaces.srv import GetParameters
@@ -245,8 +246,7 @@ def _run_case(case, tmp):
                 try:
                     proc.wait(10.0)
                 except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
+                    kill_tree(proc)         # launch and the nodes it started
         if probe is not None:
             probe.close()
         lock.close()

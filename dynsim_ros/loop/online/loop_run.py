@@ -22,7 +22,7 @@ import subprocess
 import tempfile
 from typing import Any, TYPE_CHECKING, TypeAlias
 
-from dynsim_ros.loop.online.processes import executable, OnlineError
+from dynsim_ros.loop.online.processes import executable, kill_tree, OnlineError
 from dynsim_ros.loop.output.results import read_csv
 from dynsim_ros.loop.scenario import load
 from dynsim_ros.loop.scenario.clocked import CLOCKS, CONTROLLERS
@@ -291,8 +291,7 @@ def _run(argv: list[str], directory: pathlib.Path, domain_id: int | None, timeou
             try:
                 proc.wait(30.0)
             except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+                kill_tree(proc)             # loop and the nodes it started
             raise LoopError(f'loop {" ".join(argv)} did not finish within {timeout:g} s; '
                             f'its output:\n{_tail(log_path)}') from None
     output = log_path.read_text(errors='replace')

@@ -215,8 +215,7 @@ class NodeProcess:
                 self.proc.wait(STACK_WAIT)
             except subprocess.TimeoutExpired:
                 pass
-            self.proc.kill()
-            self.proc.wait()
+            kill_tree(self.proc)
             self.exit_code = None
             return None
         self.exit_code = self.proc.returncode
@@ -239,3 +238,40 @@ def stop_all(processes, timeout=STOP_TIMEOUT):
     deadline = time.monotonic() + timeout
     return {proc.name: proc.stop(max(0.0, deadline - time.monotonic()))
             for proc in reversed(processes)}
+
+
+def descendants(pid):
+    """Return the pids of every process below ``pid`` (children first; from /proc)."""
+    children = {}
+    for entry in pathlib.Path('/proc').iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            # The parent pid is the 2nd field after the ")" that ends the command name.
+            parent = int((entry / 'stat').read_text().rpartition(')')[2].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue                # gone meanwhile, or not readable
+        children.setdefault(parent, []).append(int(entry.name))
+    found, todo = [], [pid]
+    while todo:
+        below = children.get(todo.pop(), [])
+        found += below
+        todo += below
+    return found
+
+
+def kill_tree(proc):
+    """
+    SIGKILL a ``subprocess.Popen`` and every process below it, and reap it.
+
+    The processes below are found first: once the parent is gone they
+    belong to init and nothing would stop them (a ``ros2 launch`` or a
+    ``loop`` killed leaves its nodes running otherwise).
+    """
+    below = descendants(proc.pid) if proc.poll() is None else []
+    for pid in [proc.pid] + below:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+    proc.wait()
