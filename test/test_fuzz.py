@@ -23,6 +23,7 @@ import io
 import math
 import signal
 import subprocess
+import tempfile
 import threading
 
 from conftest import installed
@@ -177,9 +178,11 @@ tokens = st.one_of(
 
 
 def _run_cli(main, argv):
-    """Run a CLI ``main`` in-process; return ``(status, stderr)``."""
+    """Run a CLI ``main`` in-process in a scratch directory; return ``(status, stderr)``."""
     err, out = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+    # In a scratch directory: a random '--csv NAME' writes NAME where the CLI runs.
+    with tempfile.TemporaryDirectory() as scratch, contextlib.chdir(scratch), \
+            contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
         try:
             status = main(argv)
         except SystemExit as exit_:
