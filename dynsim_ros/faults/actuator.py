@@ -165,8 +165,12 @@ class ActuatorFault:
             y = s['effectiveness'] * u
         else:
             y = u
-        self._last = (float(t), y)
+        self.note(t, y)
         return y
+
+    def note(self, t, y):
+        """Note that the model got ``y`` at time ``t`` [s] (the history a fault starts from)."""
+        self._last = (float(t), float(y))
 
 
 class ActuatorFaults:
@@ -185,6 +189,10 @@ class ActuatorFaults:
 
     def __init__(self, names):
         self.faults = [ActuatorFault(name) for name in names]
+        self._active = False
+        # With no fault in force the samples pass as received, and only the last call
+        # (t_ns, u) is kept: each actuator's value when a fault starts.
+        self._passed = None
 
     def configure(self, values, t):
         """
@@ -196,13 +204,23 @@ class ActuatorFaults:
             The faults whose kind changed, with their previous kind.
 
         """
+        self._hand_over()
         changed = []
         for fault in self.faults:
             before = fault.kind
             fault.start(*fault_settings(fault.name, values), t)
             if fault.kind != before:
                 changed.append((fault, before))
+        self._active = any(f.active for f in self.faults)
         return changed
+
+    def _hand_over(self):
+        """Give each actuator the last samples that passed unchanged (its history)."""
+        if self._passed is not None:
+            t_ns, u = self._passed
+            for fault, v in zip(self.faults, u):
+                fault.note(t_ns * 1e-9, v)
+            self._passed = None
 
     def check(self, values):
         """Raise ParameterError for fault settings in ``values`` that cannot work."""
@@ -215,10 +233,14 @@ class ActuatorFaults:
 
     def reset(self):
         """Forget every actuator's history (the faults stay)."""
+        self._passed = None
         for fault in self.faults:
             fault.reset()
 
     def __call__(self, u, t_ns):
         """Return what the model gets for the received samples ``u`` at ``t_ns`` [ns]."""
+        if not self._active:
+            self._passed = (t_ns, u)
+            return u
         t = t_ns * 1e-9
         return np.array([f.apply(v, t) for f, v in zip(self.faults, u)], dtype=float)
