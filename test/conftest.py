@@ -1,12 +1,17 @@
 """Shared test fixtures: an isolated ROS domain and the installed executables."""
 
+import contextlib
 import importlib.util
 import os
 import pathlib
 import shutil
+import signal
 import subprocess
+import time
 
 from dynsim_ros.loop.online import domains
+from dynsim_ros.loop.online.processes import descendants, kill_tree
+from dynsim_ros.nodes.stop import STACK_SIGNAL
 import pytest
 
 
@@ -88,6 +93,28 @@ def installed(name):
         pytest.fail(f'{path} is missing: run scripts/setup.sh (or colcon build and source '
                     'the install space) first')
     return str(path)
+
+
+def kill_with_stacks(proc, wait=1.0):
+    """
+    Kill a hung ``ros2 launch`` (or ``loop``) and what it started, their stacks in the logs first.
+
+    Our nodes print every thread's stack on ``STACK_SIGNAL``; a Python parent
+    started with ``PYTHONFAULTHANDLER=1`` in its environment prints its own on
+    SIGABRT.  After ``wait`` s everything is killed (``kill_tree``).
+    """
+    below = descendants(proc.pid) if proc.poll() is None else []
+    for pid in below:
+        with contextlib.suppress(OSError):
+            os.kill(pid, STACK_SIGNAL)
+    if below or proc.poll() is None:
+        with contextlib.suppress(OSError):
+            proc.send_signal(signal.SIGABRT)
+        time.sleep(wait)
+    for pid in below:                   # gone to init once the parent is dead
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGKILL)
+    kill_tree(proc)
 
 
 def run_installed(name, *args, check=True, timeout=120):

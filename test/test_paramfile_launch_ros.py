@@ -13,13 +13,14 @@ launch_ros does not write; files rcl refuses keep our one-line error.
 
 import json
 import math
+import os
 import pathlib
 import signal
 import subprocess
 import sys
 import time
 
-from conftest import installed
+from conftest import installed, kill_with_stacks
 from dynsim_ros.loop.online.processes import kill_tree
 from dynsim_ros.params.paramfile import load_parameters, ParamFileError, read_blocks
 import pytest
@@ -229,7 +230,8 @@ def test_user_launch_file_with_a_list_parameter_starts_the_plant(tmp_path):
         "parameters=[{'failsafe_inputs': [0.0002]}]"])
     log = open(tmp_path / 'launch.log', 'w+')
     launch = subprocess.Popen(['ros2', 'launch', str(launch_file)], stdout=log,
-                              stderr=subprocess.STDOUT, text=True)
+                              stderr=subprocess.STDOUT, text=True,
+                              env=dict(os.environ, PYTHONFAULTHANDLER='1'))
     try:
         deadline = time.monotonic() + 60.0
         while 'tank plant: integrator' not in (tmp_path / 'launch.log').read_text():
@@ -250,7 +252,7 @@ def test_user_launch_file_with_a_list_parameter_starts_the_plant(tmp_path):
         try:
             code = launch.wait(30.0)
         except subprocess.TimeoutExpired:
-            kill_tree(launch)               # launch and the nodes it started
+            kill_with_stacks(launch)        # launch and the plant, their stacks logged
             code = launch.returncode
         log.close()
     text = (tmp_path / 'launch.log').read_text()

@@ -37,9 +37,8 @@ import threading
 import time
 
 from builtin_interfaces.msg import Time
-from conftest import LOADED_CATCH_UP, REPO, spare_domains
+from conftest import kill_with_stacks, LOADED_CATCH_UP, REPO, spare_domains
 from dynsim_ros.loop.online.launching import launch_nodes, paused_launch
-from dynsim_ros.loop.online.processes import kill_tree
 from dynsim_ros.loop.scenario import load_scenario
 import pytest
 from rcl_interfaces.srv import GetParameters
@@ -151,8 +150,9 @@ def _run_case(case, tmp):
         path.write_text(f'{plant_fqn}:\n  ros__parameters:\n'
                         f'    max_catch_up_frames: {LOADED_CATCH_UP}\n')
         args.append(f'params_file:={path}')
+    # PYTHONFAULTHANDLER: a launch that hangs prints its stacks on SIGABRT (kill_with_stacks).
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_LOG_DIR=str(tmp / 'ros_log'),
-               PYTHONUNBUFFERED='1')
+               PYTHONUNBUFFERED='1', PYTHONFAULTHANDLER='1')
     stem = re.sub(r'[^\w.-]+', '_', label)
     log = tmp / f'{stem}.launch.log'
     procs, probe = [], None
@@ -246,7 +246,7 @@ def _run_case(case, tmp):
                 try:
                     proc.wait(10.0)
                 except subprocess.TimeoutExpired:
-                    kill_tree(proc)         # launch and the nodes it started
+                    kill_with_stacks(proc)  # launch and the nodes it started
         if probe is not None:
             probe.close()
         lock.close()
