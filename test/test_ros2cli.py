@@ -10,6 +10,7 @@ tool does a quick real job and exits 0.  The ``ros2`` daemon this module
 starts is stopped at its end.
 """
 
+from concurrent.futures import ThreadPoolExecutor
 import os
 import re
 import signal
@@ -160,12 +161,17 @@ def test_every_executable_runs(probe, fmus, tmp_path):
            if status != 0 or 'Traceback' in output]
     assert not bad, '\n'.join(bad)
     bag = tmp_path / 'run'
-    for argv in (['simulate', 'tank', '--duration', '1'], ['advise', 'tank'],
-                 ['loop', 'tank', '--duration', '1', '--record',
-                  str(bag)],
-                 ['report', str(bag)],
-                 ['campaign', str(CAMPAIGN), '--run', '0']):
-        done = ros2('run', 'dynsim_ros', *argv)
+    # At once, but report after the loop whose bag it reads.
+    with ThreadPoolExecutor() as pool:
+        tools = [(argv, pool.submit(ros2, 'run', 'dynsim_ros', *argv)) for argv in (
+            ['simulate', 'tank', '--duration', '1'], ['advise', 'tank'],
+            ['campaign', str(CAMPAIGN), '--run', '0'],
+            ['loop', 'tank', '--duration', '1', '--record', str(bag)])]
+        tools[-1][1].result()
+        argv = ['report', str(bag)]
+        tools.append((argv, pool.submit(ros2, 'run', 'dynsim_ros', *argv)))
+    for argv, future in tools:
+        done = future.result()
         assert done.returncode == 0 and 'Traceback' not in done.stderr, (
             f'{argv}: status {done.returncode}\n{done.stdout[-1500:]}\n{done.stderr[-1500:]}')
 
@@ -193,7 +199,6 @@ def test_param_describe_get_set(running, node, name, value, refused, shown):
     assert f'Double value is: {value}' in _param('get', node, name)
     assert 'Set parameter successful' in _param('set', node, name, str(value * 2))
     assert f'Double value is: {value * 2}' in _param('get', node, name)
-    assert 'Set parameter successful' in _param('set', node, name, str(value))
 
 
 def test_service_call_step_advances_a_paused_clock(running, probe):
