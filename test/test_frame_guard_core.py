@@ -137,6 +137,22 @@ def test_every_sample_time_of_the_frame_is_checked_through_the_actuators():
     assert stream.rejected['u'] == 1
 
 
+def test_a_sample_refused_at_the_frame_start_is_reported_though_mid_frame_is_good_then():
+    """
+    ``u = 2**40`` in force from before the frame: both sample times see it.
+
+    Refused at ``t0`` (up to the frame's last sample time, ``t0 + h/2``), it
+    is the good value at ``t0 + h/2``: one refusal, and the frame runs again:
+    x = 0.5 * 2**1000 * 2**-1000 = 0.5.
+    """
+    sim, stream = simulation('rk2_midpoint', 'subframe', a=[0.0], b=[BIG], c=[1.0],
+                             max_inputs=LIMITS[:1])
+    stream.offer('u', HUGE_INPUT, 0)
+    ok, refused = quietly(advance_guarded, sim, stream, H_NS, H_NS, np.array([TINY]))
+    assert ok is True and refused == [('u', HUGE_INPUT)]
+    assert sim.x[0] == 0.5 and stream.rejected['u'] == 1
+
+
 def diverging():
     """``x' = 2**1000 x + u`` from ``x(0) = 2**30``: one Euler frame overflows, any input."""
     return simulation(a=[BIG], b=[1.0], c=[1.0], initial_state=[2.0 ** 30])
