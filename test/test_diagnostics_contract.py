@@ -31,6 +31,7 @@ def test_values_round_trip_through_text():
     """Floats to 6 digits, booleans, None as n/a; number() and flag() read them back."""
     assert text(0.1234567) == '0.123457'
     assert text(math.inf) == 'inf' and text(None) == 'n/a'
+    assert text(-math.inf) == 'inf'                     # 'inf' for any infinite float
     assert text(True) == 'true' and text(False) == 'false' and text(3) == '3'
     values = {'a': text(2.5), 'b': text(None), 'c': text(math.inf), 'd': text(True)}
     assert number(values, 'a') == 2.5
