@@ -10,7 +10,7 @@ import math
 
 from dynsim_ros.runtime.diagnostics import ERROR, OK, WARN
 from dynsim_ros.runtime.input_stream import InputStream
-from dynsim_ros.runtime.plant_health import assess, PAUSED, RUNNING
+from dynsim_ros.runtime.plant_health import assess, FAULT, FINISHED, PAUSED, RUNNING
 from dynsim_ros.runtime.scheduling import Due, FrameScheduler
 from dynsim_ros.runtime.timing_stats import TimingStats, Window
 import numpy as np
@@ -313,3 +313,179 @@ def test_real_time_factor_warning_is_more_than_5_percent_off_1_either_way(rtf, l
     assert got == level, message
     if level == WARN:
         assert f'{rtf:.3f}' in message and '5%' in message
+
+
+# ------------------------------------------------ edges of each promise, by hand
+
+
+def test_period_and_limit_are_integers_of_at_least_one():
+    """1 is allowed; 0, 1.5 and True (a bool is no count) are not, each error naming which."""
+    s = FrameScheduler(1, 1)
+    assert (s.period, s.max_catch_up) == (1, 1)
+    assert FrameScheduler(P).max_catch_up == 10                      # the default limit
+    for bad in (0, 1.5, True):
+        with pytest.raises(ValueError, match=r'^period = .* is not allowed: an integer >= 1$'):
+            FrameScheduler(bad)
+        with pytest.raises(ValueError, match=r'^max_catch_up = '):
+            FrameScheduler(P, bad)
+
+
+def test_a_new_scheduler_is_not_paused_and_resume_unpauses():
+    s = FrameScheduler(P)
+    assert s.paused is False
+    s.pause()
+    assert s.paused is True
+    s.resume(A)
+    assert s.paused is False
+
+
+def test_stamp_before_start_says_the_scheduler_is_not_started():
+    with pytest.raises(RuntimeError, match='^the scheduler is not started$'):
+        FrameScheduler(P).stamp(0)
+
+
+def test_nothing_due_names_the_next_frame_and_no_lateness():
+    """Paused, not started, or between two frames: ``Due(next_frame, 0)`` exactly."""
+    s = FrameScheduler(P)
+    assert s.due(A) == Due(0, 0, 0, 0, False)                        # not started
+    s.start(A)
+    s.due(A)
+    assert s.due(A + P // 2) == Due(1, 0, 0, 0, False)              # frame 1 is due at A + P
+    s.pause()
+    assert s.due(A + 5 * P) == Due(1, 0, 0, 0, False)
+
+
+def test_restart_defaults_to_frame_zero_and_progress_before_start_is_the_next_frame():
+    s = started()
+    s.due(A + 4 * P)
+    s.restart()
+    assert s.next_frame == 0 and s.progress(A) == 0.0
+    s.restart(5)
+    assert not s.started and s.progress(A + 100 * P) == 5.0          # not started: next frame
+
+
+def test_the_recent_window_keeps_the_last_1000_wake_ups_and_frames():
+    """One wake-up 1 s late and one frame of 1 s, then 1000 of 1 ms: the first ones age out."""
+    stats = TimingStats(0.01)
+    stats.record_due(Due(0, 1, 1_000_000_000))
+    stats.record_frame(1.0)
+    for k in range(1000):
+        stats.record_due(Due(k + 1, 1, 1_000_000))
+        stats.record_frame(0.001)
+    assert stats.lateness()[2] == pytest.approx(0.001)
+    assert stats.compute() == pytest.approx((0.001, 0.001))
+    assert stats.late_callbacks == 1                                  # the counters keep it
+
+
+def test_every_report_is_counted_in_the_totals_and_the_window():
+    """Two slips (3 and 4 frames) and two backward jumps: 2, 7 and 2, also in the window."""
+    stats = TimingStats(0.01)
+    assert stats.close_window(1.0, 0.0) == Window(None, 0, 0)        # a fresh window: zeros
+    for due in (Due(0, 10, 0, dropped=3), Due(10, 1, backward=True),
+                Due(11, 10, 0, dropped=4), Due(21, 1, backward=True)):
+        stats.record_due(due)
+    assert (stats.slips, stats.dropped_frames, stats.backward_jumps) == (2, 7, 2)
+    assert stats.close_window(2.0, 0.5) == Window(0.5, 2, 2)
+    assert stats.close_window(3.0, 1.5) == Window(1.0, 0, 0)
+
+
+def test_a_wake_up_exactly_half_a_period_late_is_not_late():
+    """Period 0.25 s: 125 ms late (exactly half) is not late, 125 ms + 1 ns is."""
+    stats = TimingStats(0.25)
+    stats.record_due(Due(0, 1, 125_000_000))
+    assert stats.late_callbacks == 0
+    stats.record_due(Due(1, 1, 125_000_001))
+    assert stats.late_callbacks == 1
+
+
+def test_the_real_time_factor_counts_from_the_window_start_position():
+    """From (10 s, 3 s simulated) to (12 s, 4 s): 1 simulated second in 2, 0.5."""
+    stats = TimingStats(0.01)
+    stats.restart_window(10.0, 3.0)
+    assert stats.close_window(12.0, 4.0).real_time_factor == 0.5
+
+
+def test_health_messages_in_full():
+    assert assess(RUNNING, fault='state not finite') == (
+        ERROR, 'fault: state not finite; call reset')
+    assert assess(FAULT) == (ERROR, 'fault: unknown; call reset')
+    assert assess(FINISHED) == (
+        OK, 'finished: reached the stop time of the model; call reset to run again')
+    assert assess(RUNNING, stale=["input 'a' stale"], window=Window(1.0, 2, 3)) == (
+        WARN, "input 'a' stale; slipped 2 time(s) in the last window (fell behind by more "
+              'than max_catch_up_frames); clock went backwards 3 time(s) in the last window')
+
+
+def test_the_real_time_factor_is_not_judged_unless_the_plant_ran_the_whole_window():
+    """``window_running`` defaults to False: a factor of 0.5 alone is then no warning."""
+    assert assess(RUNNING, window=Window(0.5, 0, 0)) == (OK, 'running')
+
+
+def test_the_range_ends_are_allowed_and_every_rejection_is_counted():
+    s = stream()
+    assert s.offer('a', 0.0, 10) is None and s.offer('a', 10.0, 20) is None
+    assert s.offer('a', -1.0, 30) and s.offer('a', 11.0, 40)
+    assert s.rejected['a'] == 2 and s.accepted['a'] == 2
+    s.refuse('a', 20, 0.0)
+    s.offer('a', 1.0, 50)
+    s.refuse('a', 50, 0.0)
+    assert s.rejected['a'] == 4                                        # two refusals more
+
+
+def test_samples_of_two_inputs_at_the_same_time_are_no_clock_reset():
+    """``a`` at 100 and 200, then ``b`` at 200: the clock did not go back, ``a``'s 100 stays."""
+    s = stream()
+    s.offer('a', 1.0, 100)
+    s.offer('a', 2.0, 200)
+    s.offer('b', 5.0, 200)
+    assert s.sample(150).tolist() == [1.0, 0.0]
+
+
+def test_each_input_is_sampled_on_its_own():
+    """An input with no sample yet, or a stale one, does not hide the next input's sample."""
+    s = stream(timeout=50, failsafe=(9.0, -9.0))
+    s.offer('b', 5.0, 100)
+    assert s.sample(120).tolist() == [9.0, 5.0]                       # ``a``: none yet
+    s.offer('a', 1.0, 130)
+    s.offer('b', 6.0, 200)
+    assert s.sample(200).tolist() == [9.0, 6.0]                       # ``a``: 70 ns old, stale
+
+
+def test_a_timeout_of_one_nanosecond_is_a_timeout():
+    s = stream(timeout=1)
+    s.start(0)
+    s.offer('a', 4.0, 100)
+    assert s.sample(101)[0] == 4.0 and s.sample(102)[0] == 0.0
+    assert not s.stale('a', 101) and s.stale('a', 102)
+
+
+def test_a_timeout_of_zero_is_never_stale_even_when_started():
+    s = stream(timeout=0)
+    s.start(0)
+    assert s.stale('a', 10**12) is False
+
+
+def test_the_age_of_a_sample_just_arrived_is_zero():
+    s = stream()
+    s.offer('a', 1.0, 100)
+    assert s.age('a', 100) == 0.0 and s.age('a', 50) == 0.0           # never negative
+
+
+def test_prune_forgets_a_single_superseded_sample():
+    """Samples at 100 and 200, pruned at 250: the one at 100 is gone (failsafe at 150)."""
+    s = stream(failsafe=(7.0, 0.0))
+    s.offer('a', 1.0, 100)
+    s.offer('a', 2.0, 200)
+    s.prune(250)
+    assert s.sample(150)[0] == 7.0 and s.sample(250)[0] == 2.0
+
+
+def test_a_clock_reset_restarts_the_wait_for_a_first_sample():
+    """Started at 1000, the clock goes back to 10: ``b`` (none yet) is stale from 10 + 50 on."""
+    s = stream(timeout=50)
+    s.start(1000)
+    s.clock_reset(10)
+    assert not s.stale('b', 60) and s.stale('b', 61)
+    unstarted = stream(timeout=50)
+    unstarted.clock_reset(10)
+    assert unstarted.stale('b', 10**9) is False                       # not started: never
