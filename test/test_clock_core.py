@@ -1,11 +1,13 @@
 """The clock's pacing and lockstep arithmetic, without ROS (runtime/clock.py)."""
 
+from types import SimpleNamespace
+
 from dynsim_ros.loop.scenario import clocked
 from dynsim_ros.loop.scenario import load_scenario, SCENARIO_NAMES
 from dynsim_ros.runtime.clock import (
     check_plants, CountedInput, Lockstep, Pacer, parse_plants, parse_stream, parse_streams,
-    PAUSED, Plant, PLAYING, select, state_of, StepRequest, Steps, STOPPED, Stream, TickQueue,
-    to_ns, transition)
+    PAUSED, Plant, PLAYING, select, stamp_ns, state_of, StepRequest, Steps, STOPPED, Stream,
+    TickQueue, to_ns, transition)
 from dynsim_ros.runtime.topics import STATE
 import pytest
 
@@ -188,3 +190,135 @@ def test_every_scenario_gives_the_clock_its_plant_agreeing_with_the_participants
             check_plants(parse_plants(params['plants']), parse_streams(params['participants']),
                          STATE)
     assert not clocked.plan(scenario, clock='wall').clock_params
+
+
+# --- edges of each promise, by hand ------------------------------------------------------
+
+
+def test_a_stamp_is_its_seconds_and_nanoseconds_in_ns():
+    assert stamp_ns(SimpleNamespace(sec=2, nanosec=5)) == 2_000_000_005
+
+
+def test_instants_strictly_before_and_on_the_grid_with_an_offset():
+    """Period 10 ns, offset 3 ns: the instants 3, 13, 23, ..."""
+    s = Stream('t', 10, 3)
+    assert [s.before(t) for t in (3, 4, 13, 14)] == [0, 1, 1, 2]
+    assert s.is_due(3) and s.is_due(13) and not s.is_due(10) and not s.is_due(2)
+    assert Stream('t', 10).before(11) == 2                              # instants 0 and 10
+
+
+def test_stream_parse_message_and_edges():
+    """An offset of 0 is allowed; a period that rounds to 0 ns is not, 1 ns is."""
+    with pytest.raises(ValueError) as err:
+        parse_stream('command')
+    assert str(err.value) == (
+        "parameter 'participants' entry 'command' is not allowed: TOPIC:PERIOD[:OFFSET], a "
+        'ROS topic name, a period > 0 and an offset >= 0 in seconds (e.g. /tank/command:0.1)')
+    assert parse_stream('a:0.1:0') == Stream('a', 100 * MS, 0)
+    assert parse_stream('a:1e-9') == Stream('a', 1, 0)
+    with pytest.raises(ValueError, match="entry 'a:1e-10' is not allowed"):
+        parse_stream('a:1e-10')
+
+
+def test_streams_name_their_parameter():
+    with pytest.raises(ValueError, match="^parameter 'participants' entry 'x' is not allowed"):
+        parse_streams(['x'])
+    with pytest.raises(ValueError, match="^parameter 'inputs' entry 'x' is not allowed"):
+        parse_streams(['x'], name='inputs')
+
+
+def test_pacer_defaults_and_edges():
+    """Rate 1 by default, no anchor until start; a step of 1 ns, at least 1 ns between ticks."""
+    p = Pacer(1)
+    assert p.rate == 1.0 and p.anchor is None and p.interval() == 1
+    p.set_rate(4.0, 5)                                   # before start: only the rate
+    assert p.rate == 4.0 and p.anchor is None
+    assert p.interval() == 1                             # round(1 / 4) = 0: still 1 ns
+    with pytest.raises(ValueError, match=r'^step = 0 ns is not allowed: > 0$'):
+        Pacer(0)
+
+
+def test_lockstep_counts_add_up():
+    book = Lockstep([Stream('a', 10)], 10)
+    for _ in range(2):
+        book.note_wait({'a': 1})
+        book.timed_out({'a': 1})
+    book.skip({'a': 2})
+    book.skip({'a': 1})
+    assert (book.waits, book.timeouts, book.credit) == ({'a': 2}, {'a': 2}, {'a': 3})
+
+
+def test_a_counted_input_keeps_its_values_in_order():
+    counted = CountedInput(Stream('a', 10, 5))
+    assert (counted.add(1.5), counted.add(2.5)) == (5, 15)
+    assert counted.values == [1.5, 2.5]
+
+
+def test_tick_queue_offset_same_reading_and_counts():
+    """Period 10, offset 3: due from 3 on; a reading repeated is no restart."""
+    queue = TickQueue(10, 3)
+    assert queue.clock(0) is False and queue.pending() is None
+    assert queue.clock(0) is False and queue.clock(3) is False
+    assert queue.pending() == 3 and queue.restarts == 0
+    queue.clock(23)                                      # instants 3, 13, 23
+    done = []
+    for _ in range(2):
+        done.append(queue.pending())
+        queue.finish()
+    assert done == [3, 13] and queue.done == 2
+    queue.clock(33)                                      # 33 joins after 23
+    assert [queue.pending(), queue.finish(), queue.pending(), queue.finish(),
+            queue.pending()] == [23, None, 33, None, None]
+    for now in (5, 1):                                   # back twice
+        assert queue.clock(now) is True
+    assert queue.restarts == 2
+
+
+def test_step_request_starts_with_nothing_published():
+    request = StepRequest(3)
+    assert (request.first, request.last, request.cancelled, request.finished) == \
+        (None, None, False, False)
+
+
+def test_a_wait_is_a_request_of_no_ticks_on_its_tick():
+    steps = Steps()
+    wait = steps.wait(4)
+    assert (wait.count, wait.finished, wait.last) == (0, False, 4)
+    seen = []
+    assert steps.settle(lambda tick: seen.append(tick) or tick >= 5) == []
+    assert seen == [4]
+    other = steps.wait(6)
+    assert steps.cancel(other) and other.finished and other.cancelled is False
+
+
+def test_cancel_says_whether_ticks_were_left():
+    """All ticks out (not yet complete): not cancelled, finished; one tick left: cancelled."""
+    steps = Steps()
+    out = steps.add(StepRequest(1))
+    left = steps.add(StepRequest(2))
+    for tick in (0, 1):
+        steps.published(tick)
+    assert left.remaining == 1
+    assert steps.cancel(out) and (out.cancelled, out.finished) == (False, True)
+    assert steps.cancel(left) and (left.cancelled, left.finished) == (True, True)
+    assert not steps.active
+
+
+def test_transition_messages():
+    assert transition(STOPPED, PAUSED) == (
+        'incorrect', 'stopped -> paused is not a transition: a stopped simulation is paused '
+                     'at its start already; play it or step it')
+    assert transition(STOPPED, PLAYING) == ('ok', 'stopped -> playing')
+
+
+def test_plants_without_a_scenario_and_a_namespace_ending_in_x():
+    plant, = parse_plants(['/robotX/tank:tank'])
+    assert plant.scenario == '' and plant.tags == ('model:tank',)
+    assert plant.resolve('state') == '/robotX/state'
+    with pytest.raises(ValueError) as err:
+        parse_plants(['tank'])
+    assert str(err.value) == (
+        "parameter 'plants' entry 'tank' is not allowed: NODE:MODEL, the plant node's fully "
+        'qualified name and its plant model (e.g. /tank/tank:tank)')
+    with pytest.raises(ValueError, match="but no plant of 'plants' publishes it$"):
+        check_plants([plant], [Stream('/b/state', 10)], 'state')
