@@ -317,7 +317,7 @@ def package_share():
         from ament_index_python.packages import get_package_share_directory
         return pathlib.Path(get_package_share_directory('dynsim_ros'))
     except (ImportError, LookupError, ValueError):
-        return pathlib.Path(__file__).resolve().parents[2]
+        return pathlib.Path(__file__).resolve().parents[3]
 
 
 def config_path(name):
