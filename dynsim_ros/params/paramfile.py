@@ -75,15 +75,20 @@ def _strtod(text):
     sign = -1.0 if body.startswith('-') else 1.0
     digits = body.lstrip('+-')
     if digits[:2] in ('0x', '0X'):
-        hex_digits = digits[2:]
-        value = float.fromhex(hex_digits if 'p' in hex_digits.lower() else hex_digits + 'p0')
+        hex_digits = digits[2:].lower()
+        try:
+            value = float.fromhex(hex_digits if 'p' in hex_digits else hex_digits + 'p0')
+        except OverflowError:
+            return None                                 # overflow: ERANGE
+        mantissa, nonzero = hex_digits.split('p')[0], '123456789abcdef'
     elif digits[:3].lower() == 'nan':
         return float('nan')
     else:
         value = float(digits)
+        mantissa, nonzero = digits.lower().split('e')[0], '123456789'
     if math.isinf(value) and not digits[:1].isalpha():
         return None                                     # overflow: ERANGE
-    if value == 0.0 and any(c in '123456789' for c in digits.lower().split('e')[0]):
+    if value == 0.0 and any(c in nonzero for c in mantissa):
         return None                                     # underflow to zero: ERANGE
     return sign * value
 
