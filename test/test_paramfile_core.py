@@ -123,3 +123,176 @@ def test_parse_value_messages():
         parse_value('{b: 1}')
     with pytest.raises(ValueError, match=r'^not valid YAML: '):
         parse_value('[1,')
+
+
+# --- one-line errors naming the file, the line and what is expected --------------------
+
+
+def write(tmp_path, content, name='p.yaml'):
+    """Write ``content`` (str or bytes) to a file under ``tmp_path``; return its path."""
+    path = tmp_path / name
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content)
+    return str(path)
+
+
+def file_error(path):
+    """Return the one-line message of the ParamFileError ``read_blocks(path)`` raises."""
+    with pytest.raises(ParamFileError) as err:
+        read_blocks(path)
+    text = str(err.value)
+    assert '\n' not in text and f"params file '{path}'" in text
+    return text
+
+
+def test_yaml_error_gives_line_column_and_problem(tmp_path):
+    """The 1-based line and column YAML stops at, its problem, then what is expected."""
+    # The unclosed flow list of line 3 is found unclosed at the end: line 4, column 1.
+    text = file_error(write(tmp_path, 'node:\n  ros__parameters:\n    a: [1, 2\n'))
+    assert "is not valid YAML (line 4, column 1): expected ',' or ']'" in text
+    assert text.endswith('; ' + EXPECTED)
+    # An alias to nothing: line 1, column 4 (the '*').
+    text = file_error(write(tmp_path, 'a: *x\n'))
+    assert "(line 1, column 4): found undefined alias 'x'; " in text
+
+
+def test_yaml_error_problem_before_its_context(tmp_path):
+    """The problem (``found unexpected end of stream``), not the context, is reported."""
+    text = file_error(write(tmp_path, "a: 'x\n"))
+    assert '(line 2, column 1): found unexpected end of stream;' in text
+    assert 'while scanning' not in text
+
+
+def test_yaml_error_without_a_position_has_no_line(tmp_path):
+    """A reader error (a control character) has no mark: no line, its text on one line."""
+    text = file_error(write(tmp_path, 'a: \x07\n'))
+    assert "is not valid YAML: unacceptable character #x0007" in text
+    assert '(line' not in text and 'position 3;' in text
+
+
+@pytest.mark.parametrize('content, reason', [
+    (b'\xff\xfe', "'utf-8' codec can't decode byte 0xff in position 0"),
+    (None, 'Is a directory'),
+])
+def test_unreadable_file_gives_the_reason(tmp_path, content, reason):
+    """Not UTF-8, or not a file: ``cannot be read: REASON`` (strerror for an OSError)."""
+    path = str(tmp_path) if content is None else write(tmp_path, content)
+    text = file_error(path)
+    assert f"params file '{path}' cannot be read: {reason}" in text
+
+
+def test_missing_file_reason_is_strerror(tmp_path):
+    """A missing file: the OS's reason alone, not the exception's repr."""
+    path = str(tmp_path / 'missing.yaml')
+    assert file_error(path) == f"params file '{path}' cannot be read: No such file or directory"
+
+
+def test_ros_parameters_at_the_top_is_refused(tmp_path):
+    """``ros__parameters`` without a node name above it."""
+    path = write(tmp_path, 'ros__parameters:\n  a: 1\n')
+    assert file_error(path) == (f"params file '{path}': 'ros__parameters' must be under a "
+                                'node name; ' + EXPECTED)
+
+
+def test_ros_parameters_not_a_mapping_shows_what_it_got(tmp_path):
+    """``ros__parameters: 5``: the node named, the value shown, what is expected."""
+    path = write(tmp_path, 'ns:\n  node:\n    ros__parameters: 5\n')
+    assert file_error(path) == (f"params file '{path}': the ros__parameters of 'ns/node' are "
+                                'not a mapping of NAME: VALUE (got 5); ' + EXPECTED)
+
+
+def test_no_block_message(tmp_path):
+    """A file with no ``ros__parameters`` block anywhere."""
+    path = write(tmp_path, 'node:\n  other: {a: 1}\n')
+    assert file_error(path) == f"params file '{path}' has no ros__parameters block; " + EXPECTED
+
+
+def test_read_yaml_types_the_document(tmp_path):
+    """``read_yaml`` returns the whole document, typed as rcl types it."""
+    path = write(tmp_path, "a: 010\nb: [on, '1']\n")
+    assert read_yaml(path) == {'a': 8, 'b': [True, '1']}
+
+
+# --- blocks: namespaces and nesting ------------------------------------------------------
+
+
+def test_namespace_keys_are_joined_with_one_slash(tmp_path):
+    """``/sim/: {/tank: ...}`` is ``/sim/tank``; a block may hold nested node blocks."""
+    path = write(tmp_path, '/sim/:\n  /tank:\n    ros__parameters: {a: 1}\n'
+                           'outer:\n  ros__parameters: {b: 2}\n  inner:\n'
+                           '    ros__parameters: {c: 3}\n'
+                           'skip: 5\n')
+    assert read_blocks(path) == [('/sim/tank', {'a': 1}), ('outer', {'b': 2}),
+                                 ('outer/inner', {'c': 3})]
+
+
+def test_nested_parameters_are_dotted_at_every_depth(tmp_path):
+    """``a: {b: {c: 1}, d: 2}`` is ``a.b.c = 1`` and ``a.d = 2``."""
+    path = write(tmp_path, 'n:\n  ros__parameters:\n    a: {b: {c: 1}, d: 2}\n    e: 3\n')
+    assert read_blocks(path) == [('n', {'a.b.c': 1, 'a.d': 2, 'e': 3})]
+
+
+# --- which blocks apply ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize('key, order', [
+    ('/**', 0), ('**', 0), ('/**/', 0),
+    ('/**/tank', 1), ('/ns/*', 1), ('t*', 1),
+    ('/ns/tank', 2), ('tank', 2),
+])
+def test_rank(key, order):
+    """``/**`` (however slashed) first, other wildcards next, names last."""
+    assert rank(key) == order
+
+
+@pytest.mark.parametrize('key, name, selected', [
+    ('/**', 'anything', True),
+    ('**', '/a/b', True),
+    ('tank', '/tank', True),                 # a relative key is in the root namespace
+    ('tank', '/ns/tank', False),
+    ('/ns/tank', '/ns/tank/', True),         # the node name's slashes are trimmed
+    ('/a*b', '/ab', True), ('/a*b', '/axyb', True), ('/a*b', '/a/b', False),
+    ('/a.b', '/axb', False),                 # a key's characters are literal
+    ('/ns/**', '/ns', True),                 # ** is zero or more tokens
+    ('/ns/**', '/ns/a/b', True), ('/ns/**', '/other/a', False),
+    ('/**/x', '/x', True), ('/**/x', '/a/b/x', True), ('/**/x', '/a/b/y', False),
+    ('/ns/tank', '/ns/tank2', False), ('/ns/tank', '/x/ns/tank', False),
+    # A bare name: only the key's last token counts.
+    ('/ns/tank', 'tank', True), ('/ns/*', 'pump', True), ('/ns/**', 'pump', True),
+    ('/ns/t*', 'pump', False), ('/a/b', 'c', False), ('/a/b', 'b', True),
+])
+def test_matches(key, name, selected):
+    """rcl's node-name keys against fully qualified and bare node names."""
+    assert matches(key, name) is selected
+
+
+def test_select_orders_by_kind_not_by_file_position():
+    """Names override wildcards, which override ``/**``, wherever they are in the file."""
+    blocks = [('/ns/a', {'x': 1}), ('/**/a*', {'x': 2, 'y': 2}),
+              ('/**', {'x': 3, 'y': 3, 'z': 3})]
+    assert select(blocks, '/ns/a') == {'x': 1, 'y': 2, 'z': 3}
+
+
+def test_select_later_block_of_the_same_kind_wins():
+    """Two blocks of one rank: the later in the file overrides."""
+    blocks = [('/a', {'x': 1}), ('/a', {'x': 2})]
+    assert select(blocks, '/a') == {'x': 2}
+
+
+def test_select_falls_back_to_the_first_other_block_only_without_a_match():
+    """Only ``/**`` matches: the first non-``/**`` block joins it, over it."""
+    blocks = [('/**', {'x': 0, 'w': 0}), ('/b', {'x': 1}), ('/c', {'x': 2})]
+    assert select(blocks, '/nobody') == {'x': 1, 'w': 0}
+    # A wildcard that matches is a match: no fallback to /b.
+    blocks = [('/**', {'x': 0}), ('/b', {'x': 1}), ('/n*', {'y': 5})]
+    assert select(blocks, '/nobody') == {'x': 0, 'y': 5}
+    # No block at all matches and there is no /**: the first block.
+    assert select([('/b', {'x': 1}), ('/c', {'x': 2})], '/z') == {'x': 1}
+
+
+def test_select_any_of_several_names():
+    """A sequence of names selects each block matching one of them."""
+    blocks = [('/p', {'a': 1}), ('/q', {'b': 2}), ('/r', {'c': 3})]
+    assert select(blocks, ('/p', '/q')) == {'a': 1, 'b': 2}
