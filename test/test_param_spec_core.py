@@ -104,7 +104,7 @@ def test_float_is_coerced_to_float():
 
 @pytest.mark.parametrize('value', [math.inf, -math.inf, math.nan])
 def test_float_must_be_finite(value):
-    """inf and nan are refused (ROS doubles of ours are finite)."""
+    """Infinities and nan are refused (ROS doubles of ours are finite)."""
     err = refusal(Param('x', 0.0, 'd'), value)
     assert err.allowed == 'a finite number'
 

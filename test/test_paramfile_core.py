@@ -65,13 +65,13 @@ def test_floats_as_strtod_reads_them(text, value):
     ('.inf', math.inf), ('-.Inf', -math.inf), ('+.INF', math.inf),  # YAML's spellings
 ])
 def test_infinities(text, value):
-    """strtod's ``inf``/``infinity`` and YAML's ``.inf`` spellings, signed."""
+    """The infinities: strtod's ``inf``/``infinity`` and YAML's ``.inf`` spellings, signed."""
     assert rcl_scalar(text) == value
 
 
 @pytest.mark.parametrize('text', ['nan', 'NaN', '-nan', 'nan(12)', '.nan', '.NaN', '.NAN'])
 def test_nans(text):
-    """strtod's ``nan`` (with an optional ``(chars)``) and YAML's ``.nan`` spellings."""
+    """The NaNs: strtod's ``nan`` (with an optional ``(chars)``) and YAML's ``.nan`` spellings."""
     assert math.isnan(rcl_scalar(text))
 
 
@@ -168,7 +168,7 @@ def test_yaml_error_problem_before_its_context(tmp_path):
 def test_yaml_error_without_a_position_has_no_line(tmp_path):
     """A reader error (a control character) has no mark: no line, its text on one line."""
     text = file_error(write(tmp_path, 'a: \x07\n'))
-    assert "is not valid YAML: unacceptable character #x0007" in text
+    assert 'is not valid YAML: unacceptable character #x0007' in text
     assert '(line' not in text and 'position 3;' in text
 
 
@@ -264,7 +264,7 @@ def test_rank(key, order):
     ('/ns/t*', 'pump', False), ('/a/b', 'c', False), ('/a/b', 'b', True),
 ])
 def test_matches(key, name, selected):
-    """rcl's node-name keys against fully qualified and bare node names."""
+    """The node-name keys of rcl against fully qualified and bare node names."""
     assert matches(key, name) is selected
 
 

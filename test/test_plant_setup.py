@@ -3,24 +3,18 @@ One plant setup and one plant registry, seen from every consumer.
 
 The same bad plant configuration is refused with the same message by the
 plant node at start, by ``simulate`` and by ``loop --offline``; the
-stability check linearises a nonlinear plant about the inputs in force at
-``t = 0`` (failsafe inputs for a node, the input functions for an open-loop
-run); the installed plant executables and ``simulate``'s choices are the
-plant registry.
+installed plant executables and ``simulate``'s choices are the plant
+registry.  The ROS-free promises of the setup itself are in
+``test_plant_setup_core.py``.
 """
 
 from concurrent.futures import ThreadPoolExecutor
-import math
 import subprocess
 
 from conftest import INSTALL, installed
 from dynsim_ros.cli.simulate import build_parser
-from dynsim_ros.models import make_model, MODELS
+from dynsim_ros.models import MODELS
 from dynsim_ros.nodes import plant_node
-from dynsim_ros.numerics.integrators import IntegratorError, make_integrator
-from dynsim_ros.numerics.policies import make_policy
-from dynsim_ros.numerics.simulation import Simulation
-from dynsim_ros.settings.plant_setup import setup_plant
 import pytest
 
 #: Bad plant blocks, with words their one message must hold.  The tank is
@@ -88,62 +82,6 @@ def test_same_refusal_everywhere(tmp_path, case):
     if case == 'unstable_step':
         quoted = float(messages['node'].split('largest stable step is ')[1].split(' s')[0])
         assert quoted == pytest.approx(RK4_REAL_LIMIT * 1e-4, rel=1e-3)
-
-
-def _sqrt_tank_euler_limit(area, inflow):
-    """Return Euler's largest stable step for a sqrt-law tank settling at ``inflow``."""
-    c = 8.5484e-4                                       # the tank's default coefficient
-    level = (inflow / c) ** 2
-    return 2.0 / (c / (2.0 * math.sqrt(level)) / area)
-
-
-def test_operating_point_is_the_inputs_at_start():
-    """A sqrt tank starting empty is judged about its failsafe inflow, or its input at t = 0."""
-    values = {'outflow_model': 'sqrt', 'initial_level': 0.0, 'area': 0.1,
-              'integrator': 'euler', 'step_size': 10.0}
-    # Zero inflow: an empty sqrt tank is neutral, no step limit.
-    assert math.isinf(setup_plant('tank', values).report.max_step)
-    limit = _sqrt_tank_euler_limit(0.1, 1e-3)
-    node = setup_plant('tank', {**values, 'failsafe_inputs': (1e-3,)})
-    assert node.report.max_step == pytest.approx(limit, rel=1e-3)
-    assert list(node.failsafe) == [1e-3] and list(node.operating_input) == [1e-3]
-    offline = setup_plant('tank', {**values, 'input_policy': 'exact'},
-                          inputs=lambda model: (lambda t: [1e-3]))
-    assert offline.report.max_step == node.report.max_step
-
-
-def test_refusals_of_the_recipe():
-    """Reserved names, failsafe length and an unknown plant are refused with their reason."""
-    with pytest.raises(ValueError, match="'input_names'.*not topics of the node"):
-        setup_plant('lti', {'a': (-1.0,), 'b': (1.0,), 'c': (1.0,), 'd': (0.0,),
-                            'input_names': ('state',)})
-    with pytest.raises(ValueError, match='one value per input'):
-        setup_plant('tank', {'failsafe_inputs': (1.0, 2.0)})
-    with pytest.raises(ValueError, match='valid plants: tank'):
-        setup_plant('boiler', {})
-    with pytest.raises(ValueError, match="'exact' needs the input"):
-        setup_plant('tank', {'input_policy': 'exact'})
-
-
-def test_unstable_step_allowed_gives_one_warning():
-    """An allowed unstable step sets up, and its warning is the stability message."""
-    setup = setup_plant('tank', {'integrator': 'euler', 'step_size': 3000.0,
-                                 'allow_unstable': True})
-    assert not setup.report.stable
-    assert setup.warning.startswith(setup.report.message)
-    assert 'largest stable step is 2400 s' in setup.warning
-    assert setup_plant('tank', {}).warning == ''
-
-
-def test_model_and_method_change_together():
-    """Simulation.replace checks the combination after the change, not each half."""
-    pitch = make_model('aircraft_pitch')
-    sim = Simulation(pitch, make_integrator('rk4'), make_policy('hold'), 0.01)
-    linear = make_model('aircraft_pitch', {'elevator_limit': 0.0})
-    with pytest.raises(IntegratorError):
-        sim.replace_integrator(make_integrator('zoh'))     # zoh cannot take the old model
-    sim.replace(model=linear, integrator=make_integrator('zoh'))
-    assert sim.model is linear and sim.integrator.name == 'zoh'
 
 
 def test_simulate_choices_are_the_registry():
