@@ -34,11 +34,24 @@ class ClashingLTI(LTI):
         return tuple(LTI.parameters) + (Param('step_size', 1.0, 'clash'),)
 
 
+class VariantLTI(LTI):
+    """An LTI plant whose ``variant: big`` adds a parameter (as an FMU's path does)."""
+
+    @classmethod
+    def parameter_specs(cls, values=None):
+        """Return the LTI parameters, ``variant``, and ``big_gain`` for the big variant."""
+        specs = tuple(LTI.parameters) + (Param('variant', '', 'variant', kind='str'),)
+        if (values or {}).get('variant') == 'big':
+            specs += (Param('big_gain', 1.0, 'gain of the big variant'),)
+        return specs
+
+
 @pytest.fixture
 def extra_plants(monkeypatch):
-    """Register the two test plants for one test."""
+    """Register the test plants for one test."""
     monkeypatch.setitem(MODELS, 'preferring', PreferringLTI)
     monkeypatch.setitem(MODELS, 'clashing', ClashingLTI)
+    monkeypatch.setitem(MODELS, 'variant', VariantLTI)
 
 
 # --- plant node ----------------------------------------------------------------------------
@@ -81,6 +94,20 @@ def test_all_parameters_model_first_then_node():
     assert names[0] == 'area' and names[-1] == 'diagnostics_period'
 
 
+def test_parameters_that_depend_on_the_values(extra_plants):
+    """The values given decide the model's parameters and the node defaults alike."""
+    big = {'variant': 'big', 'big_gain': 2.0}
+    assert plant.model_values('variant', big) == big
+    assert plant.model_values('variant', {'big_gain': 2.0}) == {}
+    names = [p.name for p in plant.all_parameters('variant', big)]
+    assert names[-len(plant.SPECS) - 2:-len(plant.SPECS)] == ['variant', 'big_gain']
+    assert plant.validate('variant', big)['big_gain'] == 2.0
+    with pytest.raises(ParameterError):
+        plant.validate('variant', {'big_gain': 2.0})
+    specs = {p.name: p for p in plant.all_parameters('preferring', {'substeps_hint': 7})}
+    assert specs['substeps'].default == 7
+
+
 def test_model_values_keeps_only_the_model_parameters():
     """Node settings and unknown names are not the model's."""
     given = {'area': 2.0, 'step_size': 0.1, 'integrator': 'euler', 'other': 1}
@@ -106,7 +133,7 @@ def test_fault_parameters_per_input_with_its_unit_and_range():
     ('inflow.fault', True), ('inflow.fault_low', True), ('inflow.fault_effectiveness', True),
     ('inflow.fault_rate', True), ('inflow.fault_width', True), ('inflow.fault_high', True),
     ('fault', False), ('inflow.faulty', False), ('inflow.fault_other', False),
-    ('a.b.fault', False), ('inflow', False),
+    ('a.b.fault', False), ('inflow', False), ('inflow.fault.x', False),
 ])
 def test_is_fault_parameter(name, result):
     """``<input>.fault`` or ``<input>.fault_<key>`` of an actuator fault key."""

@@ -9,8 +9,8 @@ docstring: rcl's bool spellings, then C's ``strtol`` (base 0, 64 bits), then
 import math
 
 from dynsim_ros.params.paramfile import (
-    EXPECTED, load_parameters, matches, ParamFileError, parse_value, rank, rcl_scalar,
-    read_blocks, read_yaml, select)
+    EXPECTED, load_parameters, matches, ParamFileError, parse_set, parse_value, rank,
+    rcl_scalar, read_blocks, read_yaml, select)
 import pytest
 
 BOOLS = [(text, True) for text in 'Y y yes Yes YES true True TRUE on On ON'.split()] + [
@@ -52,6 +52,7 @@ def test_integers_as_strtol_base_0_reads_them(text, value):
     ('0x1p3', 8.0), ('0X1P-1', 0.5),                 # hex floats: 1*2^3, 1*2^-1
     ('0x1.8p1', 3.0), ('0x1.8', 1.5), ('0x.8', 0.5),  # 1.5*2, 1 + 8/16, 8/16
     ('-0x1p-1', -0.5),
+    ('0x0p-5', 0.0),                                 # zero is not an underflow
 ])
 def test_floats_as_strtod_reads_them(text, value):
     """What strtol does not read whole in 64 bits but strtod does: a float."""
@@ -106,6 +107,21 @@ def test_tags_are_ignored_but_str():
     assert parse_value('!!set [a]') == ['a']
 
 
+def test_anchors_and_aliases(tmp_path):
+    """An alias is the anchored value (rcl's YAML parser resolves them too)."""
+    path = tmp_path / 'p.yaml'
+    path.write_text('n:\n  ros__parameters:\n    a: &x 1.5\n    b: *x\n')
+    assert load_parameters(str(path), 'n') == {'a': 1.5, 'b': 1.5}
+
+
+def test_a_list_as_a_key_is_refused(tmp_path):
+    """A key must be a name: a list key is YAML's unhashable key, not a string key."""
+    path = tmp_path / 'p.yaml'
+    path.write_text('n:\n  ros__parameters:\n    ? [a, b]\n    : 1\n')
+    with pytest.raises(ParamFileError, match=r'\(line 3, column 7\): found unhashable key;'):
+        read_blocks(str(path))
+
+
 def test_mapping_keys_are_strings(tmp_path):
     """An unquoted key is a name as written, not typed: ``1``, ``true`` and ``1.5``."""
     path = tmp_path / 'p.yaml'
@@ -123,6 +139,17 @@ def test_parse_value_messages():
         parse_value('{b: 1}')
     with pytest.raises(ValueError, match=r'^not valid YAML: '):
         parse_value('[1,')
+
+
+@pytest.mark.parametrize('text', ['area', '=2', 'bad name=1'])
+def test_parse_set_says_the_form(text):
+    """Not ``NAME=VALUE``: the text quoted, then the form with two examples."""
+    with pytest.raises(ValueError) as err:
+        parse_set(text)
+    message = str(err.value)
+    assert message.startswith(f'--set {text!r}: ')
+    assert 'expected NAME=VALUE' in message
+    assert "e.g. --set area=2.0 or --set 'a=[-2.0]'" in message
 
 
 # --- one-line errors naming the file, the line and what is expected --------------------
@@ -220,10 +247,10 @@ def test_read_yaml_types_the_document(tmp_path):
 
 def test_namespace_keys_are_joined_with_one_slash(tmp_path):
     """``/sim/: {/tank: ...}`` is ``/sim/tank``; a block may hold nested node blocks."""
-    path = write(tmp_path, '/sim/:\n  /tank:\n    ros__parameters: {a: 1}\n'
+    path = write(tmp_path, 'skip: 5\n'
+                           '/sim/:\n  /tank:\n    ros__parameters: {a: 1}\n'
                            'outer:\n  ros__parameters: {b: 2}\n  inner:\n'
-                           '    ros__parameters: {c: 3}\n'
-                           'skip: 5\n')
+                           '    ros__parameters: {c: 3}\n')
     assert read_blocks(path) == [('/sim/tank', {'a': 1}), ('outer', {'b': 2}),
                                  ('outer/inner', {'c': 3})]
 
@@ -240,7 +267,7 @@ def test_nested_parameters_are_dotted_at_every_depth(tmp_path):
 @pytest.mark.parametrize('key, order', [
     ('/**', 0), ('**', 0), ('/**/', 0),
     ('/**/tank', 1), ('/ns/*', 1), ('t*', 1),
-    ('/ns/tank', 2), ('tank', 2),
+    ('/ns/tank', 2), ('tank', 2), ('X/**', 1),
 ])
 def test_rank(key, order):
     """``/**`` (however slashed) first, other wildcards next, names last."""
@@ -253,6 +280,8 @@ def test_rank(key, order):
     ('tank', '/tank', True),                 # a relative key is in the root namespace
     ('tank', '/ns/tank', False),
     ('/ns/tank', '/ns/tank/', True),         # the node name's slashes are trimmed
+    ('/ns/tankX', '/ns/tankX', True), ('X', '/X', True), ('/ns/X', 'X', True),
+    ('/ns/tank/', 'tank', True),             # the key's slashes are trimmed too
     ('/a*b', '/ab', True), ('/a*b', '/axyb', True), ('/a*b', '/a/b', False),
     ('/a.b', '/axb', False),                 # a key's characters are literal
     ('/ns/**', '/ns', True),                 # ** is zero or more tokens
@@ -273,6 +302,11 @@ def test_select_orders_by_kind_not_by_file_position():
     blocks = [('/ns/a', {'x': 1}), ('/**/a*', {'x': 2, 'y': 2}),
               ('/**', {'x': 3, 'y': 3, 'z': 3})]
     assert select(blocks, '/ns/a') == {'x': 1, 'y': 2, 'z': 3}
+
+
+def test_select_orders_by_rank_not_by_key_text():
+    """``/a`` sorts before ``/a*`` as text, but the exact name overrides the wildcard."""
+    assert select([('/a', {'x': 1}), ('/a*', {'x': 2})], '/a') == {'x': 1}
 
 
 def test_select_later_block_of_the_same_kind_wins():

@@ -8,7 +8,8 @@ inputs, the integrator and policy, then the stability of the inner step
 
 import math
 
-from dynsim_ros.models import make_model
+from dynsim_ros.models import make_model, MODELS
+from dynsim_ros.models.lti import LTI
 from dynsim_ros.numerics.integrators import IntegratorError, make_integrator
 from dynsim_ros.numerics.integrators.stability import StabilityError
 from dynsim_ros.numerics.policies import make_policy
@@ -43,6 +44,13 @@ def test_operating_point_is_the_inputs_at_start():
     offline = setup_plant('tank', {**values, 'input_policy': 'exact'},
                           inputs=lambda model: (lambda t: [1e-3]))
     assert offline.report.max_step == node.report.max_step
+    # The root error is about the same point: an empty tank at zero inflow has the
+    # eigenvalue 0 (no error); at 1e-3 m^3/s lambda = -c / (2 sqrt(level)) / area.
+    assert setup_plant('tank', values).root_error is None
+    lam = -2.0 / limit                                  # Euler's limit is 2 / |lambda|
+    z = lam * 10.0
+    assert node.root_error == pytest.approx(abs(math.log(1.0 + z) / z - 1.0), rel=1e-2)
+    assert offline.root_error == node.root_error
 
 
 def test_refusals_of_the_recipe():
@@ -222,6 +230,7 @@ def test_node_settings_not_given_take_their_defaults():
     assert setup.step_size == 0.01 and setup.substeps == 1
     assert setup.failsafe.tolist() == [0.0] and setup.operating_input.tolist() == [0.0]
     assert setup.inputs is None
+    assert setup.policy.name == 'hold'
     assert setup.simulation.model is setup.model
     assert setup.simulation.integrator is setup.integrator
 
@@ -234,6 +243,24 @@ def test_node_settings_are_not_model_parameters():
     assert setup.model.params['area'] == 2.0
     assert setup.integrator.name == 'rk2_heun'
     assert 'integrator' not in setup.model.params
+
+
+class ZohLTI(LTI):
+    """An LTI plant that prefers ``zoh`` once its ``a`` is given (as an FMU by its path)."""
+
+    @classmethod
+    def setting_defaults(cls, values=None):
+        """Return ``{'integrator': 'zoh'}`` when ``values`` give ``a``."""
+        return {'integrator': 'zoh'} if 'a' in (values or {}) else {}
+
+
+def test_the_values_decide_the_model_preferred_defaults(monkeypatch):
+    """A node setting not given takes the default the model prefers for these values."""
+    monkeypatch.setitem(MODELS, 'zoh_lti', ZohLTI)
+    assert setup_plant('zoh_lti', {'a': (-1.0,)}).integrator.name == 'zoh'
+    assert setup_plant('zoh_lti', {}).integrator.name == 'rk4'
+    assert setup_plant('zoh_lti', {'a': (-1.0,), 'integrator': 'euler'}).integrator.name == \
+        'euler'
 
 
 def test_open_loop_operating_input_is_the_functions_at_zero():
