@@ -7,6 +7,7 @@ inputs, the integrator and policy, then the stability of the inner step
 """
 
 import math
+import warnings
 
 from dynsim_ros.models import make_model, MODELS
 from dynsim_ros.models.lti import LTI
@@ -271,6 +272,22 @@ def test_open_loop_operating_input_is_the_functions_at_zero():
     assert setup.operating_input.dtype == np.float64
     assert list(setup.inputs(1.5)) == [3.5, 0.0]
     assert setup.failsafe.tolist() == [0.0, 0.0]
+
+
+def test_the_operating_input_is_a_float_vector():
+    """Input functions giving ints: the operating input is still float64."""
+    setup = setup_plant('table', {'input_policy': 'exact'},
+                        inputs=lambda model: (lambda t: [1, 0]))
+    assert setup.operating_input.dtype == np.float64
+    assert setup.operating_input.tolist() == [1.0, 0.0]
+
+
+def test_a_far_too_stiff_plant_gives_a_verdict_not_numpy_warnings():
+    """lambda = -1e300 1/s overflows lambda h; the setup says unstable, and warns of nothing."""
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        setup = setup_plant('lti', {'a': (-1e300,), 'allow_unstable': True})
+    assert not setup.report.stable
 
 
 def test_open_loop_refuses_an_unknown_input():
