@@ -169,7 +169,8 @@ def test_bool_takes_only_bools():
     spec = Param('x', False, 'd', kind='bool')
     assert spec.validate(True) is True and spec.validate(False) is False
     for value in (1, 0, 'true', None):
-        assert refusal(spec, value).allowed == 'true or false'
+        err = refusal(spec, value)
+        assert (err.name, err.value, err.allowed) == ('x', value, 'true or false')
 
 
 def test_str_with_and_without_choices():
@@ -205,7 +206,9 @@ def test_list_length():
     """``length`` refuses a list of any other length, naming the required one."""
     spec = Param('x', (0.0, 0.0), 'd', kind='float_list', length=2)
     assert spec.validate((1.0, 2.0)) == (1.0, 2.0)
-    assert refusal(spec, [1.0]).allowed == 'a list of finite numbers of length 2'
+    err = refusal(spec, [1.0])
+    assert (err.name, err.value) == ('x', [1.0])
+    assert err.allowed == 'a list of finite numbers of length 2'
     refusal(spec, [1.0, 2.0, 3.0])
     names = Param('x', ('a',), 'd', kind='str_list', length=1)
     assert names.validate(['b']) == ('b',)

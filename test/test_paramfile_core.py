@@ -137,7 +137,8 @@ def test_parse_value_messages():
     with pytest.raises(ValueError, match=r'^a mapping is not a parameter value; set '
                        r'NAME\.KEY=VALUE instead$'):
         parse_value('{b: 1}')
-    with pytest.raises(ValueError, match=r'^not valid YAML: '):
+    with pytest.raises(ValueError, match=r"^not valid YAML: expected the node content, but "
+                       r"found '<stream end>'$"):
         parse_value('[1,')
 
 
@@ -253,6 +254,12 @@ def test_namespace_keys_are_joined_with_one_slash(tmp_path):
                            '    ros__parameters: {c: 3}\n')
     assert read_blocks(path) == [('/sim/tank', {'a': 1}), ('outer', {'b': 2}),
                                  ('outer/inner', {'c': 3})]
+
+
+def test_only_slashes_are_trimmed_where_names_join(tmp_path):
+    """``nsX: {Xnode: ...}`` is ``nsX/Xnode``: letters at the joint stay."""
+    path = write(tmp_path, 'nsX:\n  Xnode:\n    ros__parameters: {a: 1}\n')
+    assert read_blocks(path) == [('nsX/Xnode', {'a': 1})]
 
 
 def test_nested_parameters_are_dotted_at_every_depth(tmp_path):

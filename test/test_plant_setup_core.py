@@ -103,6 +103,7 @@ def test_failsafe_values_within_range_are_kept_bounds_included():
     """Each value within its input's range [0, 10], the bounds themselves allowed."""
     vector = failsafe_vector(make_model('two_tank'), (0.0, 10.0))
     assert vector.dtype == np.float64 and vector.tolist() == [0.0, 10.0]
+    assert failsafe_vector(make_model('two_tank'), (0, 10)).dtype == np.float64
 
 
 def test_failsafe_wrong_length_names_the_inputs():
@@ -121,7 +122,7 @@ def test_failsafe_out_of_range_names_the_input_and_its_range(given, where):
     """A value outside its input's range: that input and its range are named."""
     with pytest.raises(ParameterError) as err:
         failsafe_vector(make_model('two_tank'), given)
-    assert err.value.value == list(given)
+    assert (err.value.name, err.value.value) == ('failsafe_inputs', list(given))
     assert err.value.allowed == f"values within each input's range ({where})"
 
 
