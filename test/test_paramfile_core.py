@@ -137,7 +137,7 @@ def test_parse_value_messages():
     with pytest.raises(ValueError, match=r'^a mapping is not a parameter value; set '
                        r'NAME\.KEY=VALUE instead$'):
         parse_value('{b: 1}')
-    with pytest.raises(ValueError, match=r"^not valid YAML: expected the node content, but "
+    with pytest.raises(ValueError, match=r'^not valid YAML: expected the node content, but '
                        r"found '<stream end>'$"):
         parse_value('[1,')
 

@@ -284,7 +284,7 @@ def test_the_operating_input_is_a_float_vector():
 
 
 def test_a_far_too_stiff_plant_gives_a_verdict_not_numpy_warnings():
-    """lambda = -1e300 1/s overflows lambda h; the setup says unstable, and warns of nothing."""
+    """An eigenvalue of -1e300 1/s overflows lambda h: a verdict (unstable), no warning."""
     with warnings.catch_warnings():
         warnings.simplefilter('error')
         setup = setup_plant('lti', {'a': (-1e300,), 'allow_unstable': True})
