@@ -115,7 +115,7 @@ def test_anchors_and_aliases(tmp_path):
 
 
 def test_a_list_as_a_key_is_refused(tmp_path):
-    """A key must be a name: a list key is YAML's unhashable key, not a string key."""
+    """A key must be a name: a list key is refused (YAML's unhashable key), with its line."""
     path = tmp_path / 'p.yaml'
     path.write_text('n:\n  ros__parameters:\n    ? [a, b]\n    : 1\n')
     with pytest.raises(ParamFileError, match=r'\(line 3, column 7\): found unhashable key;'):
@@ -148,9 +148,8 @@ def test_parse_set_says_the_form(text):
     with pytest.raises(ValueError) as err:
         parse_set(text)
     message = str(err.value)
-    assert message.startswith(f'--set {text!r}: ')
-    assert 'expected NAME=VALUE' in message
-    assert "e.g. --set area=2.0 or --set 'a=[-2.0]'" in message
+    assert message.startswith(f'--set {text!r}: expected NAME=VALUE, ')
+    assert message.endswith("e.g. --set area=2.0 or --set 'a=[-2.0]'")
 
 
 # --- one-line errors naming the file, the line and what is expected --------------------
