@@ -1,10 +1,12 @@
 """The step advice in-process: the 1-2-5 step, a method's cost and share, its numbers."""
 
 import math
+import types
 
 from dynsim_ros.models.base import Model
+from dynsim_ros.numerics import advice as advice_module
 from dynsim_ros.numerics.advice import (
-    Advice, advise, MethodAdvice, nice_step, realtime_compatible)
+    Advice, advise, MethodAdvice, nice_step, realtime_compatible, time_call)
 from dynsim_ros.numerics.integrators import make_integrator
 import numpy as np
 import pytest
@@ -90,6 +92,51 @@ def test_budget_share_is_the_frame_fraction_of_the_computation():
     ('euler', 'delay', True), ('euler', 'exact', False)])
 def test_realtime_compatible_with_the_policy(name, policy, expected):
     assert realtime_compatible(make_integrator(name), policy) is expected
+
+
+class FakeClock:
+    """A ``perf_counter`` that advances only when the timed function is called."""
+
+    def __init__(self, duration):
+        self.now = 100.0
+        self.calls = 0
+        self.duration = duration   # duration(k) [s] of call k (0: the warm-up call)
+
+    def perf_counter(self):
+        return self.now
+
+    def function(self):
+        self.now += self.duration(self.calls)
+        self.calls += 1
+
+
+def _time_call(monkeypatch, duration, budget=0.02):
+    clock = FakeClock(duration)
+    monkeypatch.setattr(advice_module, 'time', types.SimpleNamespace(
+        perf_counter=clock.perf_counter))
+    return time_call(clock.function, budget)
+
+
+def test_time_call_batches_calls_too_fast_to_time(monkeypatch):
+    # 1 us a call: batches of 1, 4, 16, 64 are under 0.1 ms, 256 is timed; each
+    # sample is the batch's time over its size, 1 us.
+    assert _time_call(monkeypatch, lambda k: 1e-6) == pytest.approx(1e-6, rel=1e-6)
+    # 30 us: a batch of 4 (120 us) is timed; 30 us a sample.
+    assert _time_call(monkeypatch, lambda k: 3e-5) == pytest.approx(3e-5, rel=1e-6)
+
+
+def test_time_call_samples_for_the_whole_budget(monkeypatch):
+    # The warm-up and five calls of 1 ms, then 0.2 ms: the five take 5 ms of the
+    # 20 ms budget, then about 75 of 0.2 ms follow, so the median is 0.2 ms.
+    assert _time_call(monkeypatch, lambda k: 1e-3 if k <= 5 else 2e-4) == pytest.approx(
+        2e-4, rel=1e-6)
+
+
+def test_time_call_takes_at_least_five_samples(monkeypatch):
+    # Call k takes k x 10 ms: the budget is spent after two, but five are taken:
+    # the median of 10, 20, 30, 40, 50 ms.
+    assert _time_call(monkeypatch, lambda k: 0.01 * max(k, 1)) == pytest.approx(
+        0.03, rel=1e-6)
 
 
 def _euler_error(h):
