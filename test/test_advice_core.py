@@ -1,5 +1,6 @@
 """The step advice in-process: the 1-2-5 step, a method's cost and share, its numbers."""
 
+import cmath
 import math
 import types
 
@@ -241,3 +242,42 @@ def test_a_nonlinear_plant_leaves_zoh_out_with_its_reason():
     assert 'nonlinear' in zoh.applicable and zoh.recommended_step is None
     assert zoh.max_stable_step is None and zoh.error_at_step is None
     assert advice.update_time is None and advice.best.integrator != 'zoh'
+
+
+def _zoh_hold_gain(theta):
+    """Return ``zoh``'s input gain for a held input: ``j theta / (e^(j theta) - 1)``."""
+    return 1j * theta / (cmath.exp(1j * theta) - 1.0)
+
+
+def test_the_worst_mode_and_the_input_error_at_the_bandwidth():
+    advice = advise(Lag(), [-1.0, -10.0], STEP, TARGET, 'hold', bandwidth=1.0)
+    methods = _by_name(advice)
+    euler, zoh = methods['euler'], methods['zoh']
+    # The faster mode is the worse one: z = -0.1, e = ln(0.9) / -0.1 - 1.
+    assert euler.worst_eigenvalue == -10.0
+    assert euler.error_at_step == pytest.approx(abs(_euler_error(0.1)), rel=1e-9)
+    assert len(euler.modes) == 2
+    # e depends on lambda h only: the -10 mode allows a tenth of the -1 mode's step.
+    h_euler = brentq(lambda h: _euler_error(h) - TARGET, 1e-4, 0.1)
+    assert euler.target_step == pytest.approx(h_euler / 10.0, rel=1e-6)
+    # zoh with a held input at theta = 2 pi 1 Hz 0.01 s; its input-limited step is
+    # where |G - 1| = 1e-3 (theta near 2e-3: 0.32 ms, 1-2-5: 0.2 ms).
+    theta = 2.0 * math.pi * STEP
+    assert zoh.input_error == pytest.approx(_zoh_hold_gain(theta), rel=1e-9)
+    theta_limit = brentq(lambda th: abs(_zoh_hold_gain(th) - 1.0) - TARGET, 1e-4, 0.1)
+    assert zoh.input_step == pytest.approx(theta_limit / (2.0 * math.pi), rel=1e-6)
+    assert zoh.recommended_step == pytest.approx(2e-4)
+    assert advice.bandwidth == 1.0
+    assert abs(advice.best_input - 1.0) <= TARGET
+
+
+def test_a_plant_with_only_a_pure_integrator_limits_nothing():
+    advice = advise(Lag(), [0.0], STEP, TARGET, 'hold')
+    euler = _by_name(advice)['euler']
+    assert advice.eigenvalues == () and advice.zero == (0.0,)
+    assert euler.modes == () and euler.error_at_step is None
+    assert euler.worst_eigenvalue is None and euler.target_step is None
+    assert euler.max_stable_step == math.inf and euler.recommended_step == math.inf
+    # Unlimited everywhere: each runs at the judged step; Euler and AB-k cost 100.
+    assert advice.best.cost(STEP) == pytest.approx(100.0)
+    assert advice.best_mode is None
