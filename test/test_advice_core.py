@@ -281,3 +281,11 @@ def test_a_plant_with_only_a_pure_integrator_limits_nothing():
     # Unlimited everywhere: each runs at the judged step; Euler and AB-k cost 100.
     assert advice.best.cost(STEP) == pytest.approx(100.0)
     assert advice.best_mode is None
+
+
+def test_no_recommendation_when_no_method_runs_in_real_time():
+    # 'exact' (offline only) serves no plant node: nothing qualifies.
+    advice = advise(Lag(), [LAM], STEP, TARGET, 'exact')
+    assert not any(m.realtime_compatible for m in advice.methods)
+    assert all(m.recommended_step is None for m in advice.methods)
+    assert advice.best is None and advice.best_mode is None and advice.best_input is None
