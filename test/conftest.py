@@ -95,6 +95,19 @@ def installed(name):
     return str(path)
 
 
+def ctrl_c(proc):
+    """
+    Send SIGINT as a terminal's Ctrl-C does: to the whole process group ``proc`` leads.
+
+    Start ``proc`` with ``start_new_session=True``.  A ``ros2 launch`` signalled alone
+    at times does not act on SIGINT while its nodes are silent (its event loop waits in
+    ``select``: seen twice with one quiet tank_plant, stacks taken); its nodes getting
+    the signal as well, as from a terminal, end that wait.
+    """
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGINT)
+
+
 def kill_with_stacks(proc, wait=1.0):
     """
     Kill a hung ``ros2 launch`` (or ``loop``) and what it started, their stacks in the logs first.
@@ -107,7 +120,9 @@ def kill_with_stacks(proc, wait=1.0):
     for pid in below:
         with contextlib.suppress(OSError):
             os.kill(pid, STACK_SIGNAL)
-    if below or proc.poll() is None:
+    if below:
+        time.sleep(wait)                # the parent relays their stacks into its log
+    if proc.poll() is None:
         with contextlib.suppress(OSError):
             proc.send_signal(signal.SIGABRT)
         time.sleep(wait)

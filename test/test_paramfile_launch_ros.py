@@ -15,12 +15,11 @@ import json
 import math
 import os
 import pathlib
-import signal
 import subprocess
 import sys
 import time
 
-from conftest import installed, kill_with_stacks
+from conftest import ctrl_c, installed, kill_with_stacks
 from dynsim_ros.loop.online.processes import kill_tree
 from dynsim_ros.params.paramfile import load_parameters, ParamFileError, read_blocks
 import pytest
@@ -231,7 +230,8 @@ def test_user_launch_file_with_a_list_parameter_starts_the_plant(tmp_path):
     log = open(tmp_path / 'launch.log', 'w+')
     launch = subprocess.Popen(['ros2', 'launch', str(launch_file)], stdout=log,
                               stderr=subprocess.STDOUT, text=True,
-                              env=dict(os.environ, PYTHONFAULTHANDLER='1'))
+                              env=dict(os.environ, PYTHONFAULTHANDLER='1'),
+                              start_new_session=True)
     try:
         deadline = time.monotonic() + 60.0
         while 'tank plant: integrator' not in (tmp_path / 'launch.log').read_text():
@@ -248,7 +248,7 @@ def test_user_launch_file_with_a_list_parameter_starts_the_plant(tmp_path):
             time.sleep(0.5)
         assert got.returncode == 0 and '0.0002' in got.stdout, got.stdout + got.stderr
     finally:
-        launch.send_signal(signal.SIGINT)
+        ctrl_c(launch)
         try:
             code = launch.wait(30.0)
         except subprocess.TimeoutExpired:

@@ -37,7 +37,7 @@ import threading
 import time
 
 from builtin_interfaces.msg import Time
-from conftest import kill_with_stacks, LOADED_CATCH_UP, REPO, spare_domains
+from conftest import ctrl_c, kill_with_stacks, LOADED_CATCH_UP, REPO, spare_domains
 from dynsim_ros.loop.online.launching import launch_nodes, paused_launch
 from dynsim_ros.loop.scenario import load_scenario
 import pytest
@@ -67,8 +67,16 @@ CASES = [('aircraft_pitch', clock, controller, sim, rate, params)
 #: Launches run at once.
 PARALLEL = 4
 
+#: No case starts later than this after the first [s]: the cases left are reported as not
+#: run, and every case's thread ends before the test does (within the pytest timeout
+#: below, above this plus one case's longest waits), never running on into later tests.
+START_BUDGET = 300.0
+
 #: Longest waits on a loaded machine [s]: for the loop to run, for launch to stop.
 RUN_TIMEOUT, STOP_TIMEOUT = 90.0, 60.0
+
+#: The longest a case can take [s]: its three waits, the stop, the kills and the probe.
+CASE_LONGEST = 3 * RUN_TIMEOUT + STOP_TIMEOUT + 60.0
 
 #: Frames and commands that show the loop runs.
 FRAMES, COMMANDS = 30, 10
@@ -160,7 +168,7 @@ def _run_case(case, tmp):
         with open(log, 'wb') as out:
             launch = subprocess.Popen(['ros2', 'launch', 'dynsim_ros', f'{scenario}.launch.py',
                                        *args], stdin=subprocess.DEVNULL, stdout=out,
-                                      stderr=subprocess.STDOUT, env=env)
+                                      stderr=subprocess.STDOUT, env=env, start_new_session=True)
         procs.append(('ros2 launch', launch))
         sim_time = clock != 'none' or sim == 'true'
         probe = Probe(domain, plant['namespace'], lockstep=clock == 'lockstep')
@@ -223,7 +231,7 @@ def _run_case(case, tmp):
             assert probe.parameter(plant_fqn, 'max_catch_up_frames') == LOADED_CATCH_UP
         if clock != 'none':
             assert probe.parameter('/clock', 'real_time_factor') == float(rate)
-        launch.send_signal(signal.SIGINT)
+        ctrl_c(launch)
         try:
             status = launch.wait(STOP_TIMEOUT)
         except subprocess.TimeoutExpired:
@@ -240,9 +248,12 @@ def _run_case(case, tmp):
         tail = log.read_text(errors='replace')[-2500:] if log.exists() else ''
         return f'{label}: {type(err).__name__}: {err}\n{tail}'
     finally:
-        for _, proc in reversed(procs):
+        for name, proc in reversed(procs):
             if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
+                if name == 'ros2 launch':
+                    ctrl_c(proc)
+                else:
+                    proc.send_signal(signal.SIGINT)
                 try:
                     proc.wait(10.0)
                 except subprocess.TimeoutExpired:
@@ -252,20 +263,22 @@ def _run_case(case, tmp):
         lock.close()
 
 
-@pytest.mark.timeout(400)
+@pytest.mark.timeout(START_BUDGET + CASE_LONGEST)
 def test_every_launch_file_and_argument(tmp_path):
     """Each case: all processes start, the loop runs, one SIGINT stops everything cleanly."""
     shipped = sorted(p.name[:-len('.launch.py')]
                      for p in (REPO / 'launch').glob('*.launch.py'))
     assert sorted({case[0] for case in CASES}) == shipped
-    results = ['did not run'] * len(CASES)
+    results = [f'not started within {START_BUDGET:g} s (the cases before took that long)'
+               ] * len(CASES)
     pending = list(enumerate(CASES))
     guard = threading.Lock()
+    last_start = time.monotonic() + START_BUDGET
 
     def worker():
         while True:
             with guard:
-                if not pending:
+                if not pending or time.monotonic() > last_start:
                     return
                 index, case = pending.pop(0)
             results[index] = _run_case(case, tmp_path)
