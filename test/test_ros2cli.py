@@ -161,25 +161,29 @@ def test_every_executable_runs(probe, fmus, tmp_path):
            if status != 0 or 'Traceback' in output]
     assert not bad, '\n'.join(bad)
     bag = tmp_path / 'run'
-    # At once, but report after the loop whose bag it reads.
+    # The offline tools at once; then loop alone (a real-time run: its health is judged)
+    # and report, which reads the loop's bag.
     with ThreadPoolExecutor() as pool:
         tools = [(argv, pool.submit(ros2, 'run', 'dynsim_ros', *argv)) for argv in (
             ['simulate', 'tank', '--duration', '1'], ['advise', 'tank'],
-            ['campaign', str(CAMPAIGN), '--run', '0'],
-            ['loop', 'tank', '--duration', '1', '--record', str(bag)])]
-        tools[-1][1].result()
-        argv = ['report', str(bag)]
-        tools.append((argv, pool.submit(ros2, 'run', 'dynsim_ros', *argv)))
-    for argv, future in tools:
-        done = future.result()
+            ['campaign', str(CAMPAIGN), '--run', '0'])]
+        results = [(argv, future.result()) for argv, future in tools]
+    results += [(argv, ros2('run', 'dynsim_ros', *argv)) for argv in (
+        ['loop', 'tank', '--duration', '1', '--record', str(bag)], ['report', str(bag)])]
+    for argv, done in results:
         assert done.returncode == 0 and 'Traceback' not in done.stderr, (
             f'{argv}: status {done.returncode}\n{done.stdout[-1500:]}\n{done.stderr[-1500:]}')
 
 
 def _param(*args):
-    """Run ``ros2 param ARGS``; return its output."""
-    done = ros2('param', *args)
-    return done.stdout + done.stderr
+    """Run ``ros2 param ARGS``; return its output (asked again while the CLI finds no node)."""
+    end = time.monotonic() + TIMEOUT
+    while True:
+        done = ros2('param', *args)
+        # The CLI's own discovery may not have reached the node yet on a loaded machine.
+        if 'Node not found' not in done.stderr + done.stdout or time.monotonic() > end:
+            return done.stdout + done.stderr
+        time.sleep(0.5)
 
 
 @pytest.mark.parametrize('node, name, value, refused, shown', [

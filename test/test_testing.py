@@ -8,6 +8,7 @@ checked from a test file in a directory without a conftest, in a pytest of
 its own.
 """
 
+import os
 import pathlib
 import subprocess
 import sys
@@ -141,7 +142,9 @@ def test_the_fixture_needs_no_conftest(tmp_path):
     (tmp_path / 'test_user.py').write_text(PLUGIN_TEST)
     res = subprocess.run([sys.executable, '-m', 'pytest', '-p', 'no:cacheprovider', '-q',
                           '--rootdir', str(tmp_path), str(tmp_path / 'test_user.py')],
-                         capture_output=True, text=True, timeout=120, cwd=tmp_path)
+                         capture_output=True, text=True, timeout=120, cwd=tmp_path,
+                         # The outer run's PYTEST_ADDOPTS (a second -q) would hide the count.
+                         env={k: v for k, v in os.environ.items() if k != 'PYTEST_ADDOPTS'})
     assert res.returncode == 0, res.stdout + res.stderr
     assert '1 passed' in res.stdout
 
